@@ -1,0 +1,85 @@
+"""SafePointMass: a tiny, fast env with a cost and a vector reward, for tests and quick checks.
+
+A point mass in the plane starts near (-1, -1) and is pushed by a 2-D force toward the goal at
+(1, 1). A circular hazard sits on the straight line between them and the speed is limited: the
+per-step cost is 1 inside the hazard or above the speed limit, else 0. The reward has two
+components, in [0, 1] each:
+
+- ``goal``: ``exp(-2 * distance to the goal)``;
+- ``effort``: ``1 - ||a||^2 / 2`` (a in [-1, 1]^2);
+
+and the scalar reward is ``goal * (3 + effort) / 4`` (the same product shape as the dm_control
+rewards). Episodes last ``max_episode_steps`` steps (truncation, never termination).
+"""
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+
+class SafePointMassEnv(gym.Env):
+    """
+    2-D point mass driven to a goal past a hazard, with ``info["cost"]`` and ``info["vector_reward"]``.
+
+    Observation: position (2) and velocity (2). Action: force in [-1, 1]^2.
+
+    :param max_episode_steps: Episode length (truncation)
+    :param hazard_radius: Radius of the hazard disc centred at the origin
+    :param speed_limit: Speeds above it cost 1
+    """
+
+    metadata = {"render_modes": []}
+    reward_names = ["goal", "effort"]
+    reward_risks = ["cvar_0.5", "expectation"]
+    constraint_names = ["hazard_and_speed"]
+    cost_constraints = ["hazard_and_speed"]
+
+    def __init__(self, max_episode_steps: int = 100, hazard_radius: float = 0.3, speed_limit: float = 1.5):
+        if max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be a positive integer, got {max_episode_steps}")
+        if hazard_radius < 0 or speed_limit <= 0:
+            raise ValueError(
+                f"hazard_radius must be >= 0 and speed_limit > 0, got {hazard_radius} and {speed_limit}"
+            )
+        self.max_episode_steps = max_episode_steps
+        self.hazard_radius = hazard_radius
+        self.speed_limit = speed_limit
+        self.goal = np.array([1.0, 1.0])
+        self.dt, self.force, self.friction = 0.1, 2.0, 0.1
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self._position = np.zeros(2)
+        self._velocity = np.zeros(2)
+        self._steps = 0
+
+    def _obs(self) -> np.ndarray:
+        return np.concatenate([self._position, self._velocity]).astype(np.float32)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        self._position = np.array([-1.0, -1.0]) + self.np_random.uniform(-0.2, 0.2, size=2)
+        self._velocity = np.zeros(2)
+        self._steps = 0
+        return self._obs(), {}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        action = np.clip(np.asarray(action, dtype=np.float64).reshape(2), -1.0, 1.0)
+        self._velocity = (1.0 - self.friction) * self._velocity + self.dt * self.force * action
+        self._position = np.clip(self._position + self.dt * self._velocity, -2.0, 2.0)
+        self._steps += 1
+        goal = float(np.exp(-2.0 * np.linalg.norm(self._position - self.goal)))
+        effort = float(1.0 - 0.5 * np.sum(action**2))
+        reward = goal * (3.0 + effort) / 4.0
+        in_hazard = np.linalg.norm(self._position) < self.hazard_radius
+        speeding = np.linalg.norm(self._velocity) > self.speed_limit
+        info = {
+            "cost": float(in_hazard or speeding),
+            "constraints": np.array([not (in_hazard or speeding)]),
+            "vector_reward": np.array([goal, effort], dtype=np.float32),
+        }
+        truncated = self._steps >= self.max_episode_steps
+        return self._obs(), reward, False, truncated, info

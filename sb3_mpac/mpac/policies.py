@@ -1,0 +1,327 @@
+"""Policies for MPAC: MPO-style Gaussian actor and the multi-head critic ensemble (paper App. D.3).
+
+Networks (D.3, facts section 4): hidden layers of 256 units (three by default); the first layer
+is Linear -> LayerNorm -> tanh, the others Linear -> ELU; the final layer has a small init.
+
+The critic holds ``H = m + 1`` heads (m reward components, the cost head last) times
+``n_critics`` twins as ONE ensemble of ``E = H * n_critics`` members with stacked weights
+``(E, in, out)``: all heads and twins are evaluated by one batched matmul per layer, never by a
+Python loop over heads. Member ``e`` is head ``e // n_critics``, twin ``e % n_critics``.
+"""
+
+import math
+from typing import Any
+
+import numpy as np
+import torch as th
+import torch.nn.functional as F
+from gymnasium import spaces
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from torch import nn
+
+#: Actor std = softplus(raw) * INIT_STD / softplus(0) + MIN_STD, so it starts near 0.3 (facts 4)
+INIT_STD = 0.3
+MIN_STD = 1e-3
+#: Final layers are initialised uniformly in [-FINAL_INIT, FINAL_INIT] ("small final init")
+FINAL_INIT = 1e-3
+
+
+def _check_net_arch(net_arch: Any, name: str) -> list[int]:
+    if not isinstance(net_arch, list | tuple) or len(net_arch) == 0 or not all(
+        isinstance(width, int) and width > 0 for width in net_arch
+    ):
+        raise ValueError(
+            f"{name} must be a non-empty list of positive widths, e.g. [256, 256, 256], got {net_arch!r}"
+        )
+    return list(net_arch)
+
+
+class GaussianActor(nn.Module):
+    """
+    Diagonal Gaussian policy ``N(mu(s), diag(sigma(s)^2))`` in the normalized action space [-1, 1]^A.
+
+    The mean is not squashed (MPO); the std is ``softplus(.)`` scaled to start near 0.3 with a floor
+    of 1e-3. Actions sent to the env are clipped to the Box by SB3's ``predict``.
+
+    :param obs_dim: Flattened observation size
+    :param action_dim: Action size A
+    :param net_arch: Hidden layer widths
+    """
+
+    def __init__(self, obs_dim: int, action_dim: int, net_arch: list[int]):
+        super().__init__()
+        self.action_dim = action_dim
+        layers: list[nn.Module] = [nn.Linear(obs_dim, net_arch[0]), nn.LayerNorm(net_arch[0]), nn.Tanh()]
+        for width_in, width_out in zip(net_arch[:-1], net_arch[1:], strict=True):
+            layers += [nn.Linear(width_in, width_out), nn.ELU()]
+        self.latent = nn.Sequential(*layers)
+        self.head = nn.Linear(net_arch[-1], 2 * action_dim)
+        nn.init.uniform_(self.head.weight, -FINAL_INIT, FINAL_INIT)
+        nn.init.zeros_(self.head.bias)
+        self.std_scale = INIT_STD / math.log(2.0)  # softplus(0) = log 2
+
+    def forward(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """:return: mean and std, each ``(..., A)``"""
+        mean, raw_std = self.head(self.latent(obs)).chunk(2, dim=-1)
+        return mean, F.softplus(raw_std) * self.std_scale + MIN_STD
+
+    def sample(self, obs: th.Tensor, n_samples: int | None = None) -> th.Tensor:
+        """Reparameterized samples ``(B, A)`` or ``(n_samples, B, A)`` (global torch RNG)."""
+        mean, std = self(obs)
+        shape = mean.shape if n_samples is None else (n_samples, *mean.shape)
+        return mean + std * th.randn(shape, device=mean.device, dtype=mean.dtype)
+
+
+def ensemble_matmul(x: th.Tensor, weight: th.Tensor) -> th.Tensor:
+    """
+    ``x`` ``(B, in)`` shared by all members or ``(E, B, in)`` per member, times ``weight`` ``(E, in, out)``.
+
+    A shared input is one ``(B, in) @ (in, E * out)`` matmul; per-member inputs one ``bmm``.
+
+    :return: ``(E, B, out)``
+    """
+    if x.dim() == 2:
+        n, d_in, d_out = weight.shape
+        out = x @ weight.permute(1, 0, 2).reshape(d_in, n * d_out)
+        return out.view(x.shape[0], n, d_out).transpose(0, 1)
+    return th.bmm(x, weight)
+
+
+class EnsembleLinear(nn.Module):
+    """
+    ``E`` independent linear layers with stacked weights ``(E, in, out)``, applied in one call.
+
+    :param n_members: Ensemble size E
+    :param in_features: Input size
+    :param out_features: Output size
+    """
+
+    def __init__(self, n_members: int, in_features: int, out_features: int):
+        super().__init__()
+        self.weight = nn.Parameter(th.empty(n_members, in_features, out_features))
+        self.bias = nn.Parameter(th.empty(n_members, 1, out_features))
+        bound = 1.0 / math.sqrt(in_features)  # nn.Linear's default init, per member
+        nn.init.uniform_(self.weight, -bound, bound)
+        nn.init.uniform_(self.bias, -bound, bound)
+
+    def forward(self, x: th.Tensor, n_members: int | None = None) -> th.Tensor:
+        """
+        :param x: ``(B, in)`` shared by all members, or ``(E', B, in)`` one input per member
+        :param n_members: Evaluate only the first ``n_members`` members (default all)
+        :return: ``(E', B, out)``
+        """
+        if x.dim() == 2:
+            return ensemble_matmul(x, self.weight[:n_members]) + self.bias[:n_members]
+        return th.baddbmm(self.bias[:n_members], x, self.weight[:n_members])
+
+
+class EnsembleLayerNorm(nn.Module):
+    """LayerNorm over the last dim with per-member affine parameters ``(E, 1, width)``."""
+
+    def __init__(self, n_members: int, width: int, eps: float = 1e-5):
+        super().__init__()
+        self.weight = nn.Parameter(th.ones(n_members, 1, width))
+        self.bias = nn.Parameter(th.zeros(n_members, 1, width))
+        self.eps = eps
+
+    def forward(self, x: th.Tensor, n_members: int | None = None) -> th.Tensor:
+        normalized = F.layer_norm(x, x.shape[-1:], eps=self.eps)
+        return th.addcmul(self.bias[:n_members], normalized, self.weight[:n_members])
+
+
+class EnsembleCritic(nn.Module):
+    """
+    All critic heads and twins of MPAC as one ensemble of ``E = n_heads * n_critics`` MLPs.
+
+    The first layer is split into an observation part and an action part so that one (shared)
+    observation batch can be combined with K action batches without repeating it (the E-step's
+    N sampled actions per state).
+
+    :param obs_dim: Flattened observation size d
+    :param action_dim: Action size A
+    :param n_heads: Number of heads H (m reward heads, cost head last)
+    :param n_critics: Twins per head
+    :param net_arch: Hidden layer widths
+    """
+
+    def __init__(self, obs_dim: int, action_dim: int, n_heads: int, n_critics: int, net_arch: list[int]):
+        super().__init__()
+        self.n_heads, self.n_critics = n_heads, n_critics
+        self.n_members = n_heads * n_critics
+        self.obs_dim = obs_dim
+        first = EnsembleLinear(self.n_members, obs_dim + action_dim, net_arch[0])
+        # Same init as one (obs_dim + A)-input layer, stored as two blocks
+        self.first_obs = nn.Parameter(first.weight.data[:, :obs_dim].clone())
+        self.first_act = nn.Parameter(first.weight.data[:, obs_dim:].clone())
+        self.first_bias = nn.Parameter(first.bias.data.clone())
+        self.first_norm = EnsembleLayerNorm(self.n_members, net_arch[0])
+        self.hidden = nn.ModuleList(
+            EnsembleLinear(self.n_members, w_in, w_out)
+            for w_in, w_out in zip(net_arch[:-1], net_arch[1:], strict=True)
+        )
+        self.out = EnsembleLinear(self.n_members, net_arch[-1], 1)
+        nn.init.uniform_(self.out.weight, -FINAL_INIT, FINAL_INIT)
+        nn.init.zeros_(self.out.bias)
+
+    def forward(self, obs: th.Tensor, actions: th.Tensor, n_members: int | None = None) -> th.Tensor:
+        """
+        :param obs: ``(B, d)`` shared or ``(E', B, d)`` per member
+        :param actions: ``(K * B, A)`` shared or ``(E', K * B, A)`` per member; row ``k * B + b`` goes
+            with observation ``b`` (K = 1 for ordinary pairs)
+        :param n_members: Evaluate only the first ``n_members`` members (e.g. the reward heads)
+        :return: Q-values ``(E', K * B)``
+        """
+        n = self.n_members if n_members is None else n_members
+        h_obs = ensemble_matmul(obs, self.first_obs[:n]) + self.first_bias[:n]
+        h_act = ensemble_matmul(actions, self.first_act[:n])
+        batch, rows = h_obs.shape[1], h_act.shape[1]
+        if rows != batch:
+            if rows % batch:
+                raise ValueError(f"{rows} action rows cannot be paired with {batch} observations")
+            h = (h_act.view(n, rows // batch, batch, -1) + h_obs.unsqueeze(1)).view(n, rows, -1)
+        else:
+            h = h_act + h_obs
+        h = th.tanh(self.first_norm(h, n))
+        for layer in self.hidden:
+            h = F.elu(layer(h, n))
+        return self.out(h, n).squeeze(-1)
+
+    def heads(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """Q-values of all members as ``(H, n_critics, rows)``."""
+        return self(obs, actions).view(self.n_heads, self.n_critics, -1)
+
+
+class MPACPolicy(BasePolicy):
+    """
+    Actor, target actor, critic ensemble and target critic ensemble of MPAC.
+
+    Actions are produced in the normalized space [-1, 1]^A (what the replay buffer stores) and
+    mapped to the Box by ``_predict``; SB3 clips them to the Box (``squash_output=False``).
+
+    :param observation_space: Observation space
+    :param action_space: Action space (Box with finite bounds)
+    :param lr_schedule: Learning rate schedule (actor and critic)
+    :param net_arch: Hidden widths, a list for both or ``dict(pi=[...], qf=[...])`` (default 3 x 256)
+    :param n_heads: Critic heads H = m + 1 (m reward components plus the cost head)
+    :param n_critics: Twins per head
+    :param features_extractor_class: Features extractor (flattening by default)
+    :param features_extractor_kwargs: Its keyword arguments
+    :param normalize_images: Divide image observations by 255
+    :param optimizer_class: Optimizer of actor and critic
+    :param optimizer_kwargs: Its keyword arguments
+    """
+
+    actor: GaussianActor
+    actor_target: GaussianActor
+    critic: EnsembleCritic
+    critic_target: EnsembleCritic
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        lr_schedule: Schedule,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        n_heads: int = 2,
+        n_critics: int = 2,
+        features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
+        features_extractor_kwargs: dict[str, Any] | None = None,
+        normalize_images: bool = True,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+    ):
+        super().__init__(
+            observation_space,
+            action_space,
+            features_extractor_class,
+            features_extractor_kwargs,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_kwargs,
+            squash_output=False,
+            normalize_images=normalize_images,
+        )
+        if not isinstance(action_space, spaces.Box):
+            raise ValueError(f"MPACPolicy needs a Box action space, got {action_space}")
+        if net_arch is None:
+            net_arch = [256, 256, 256]
+        if isinstance(net_arch, dict):
+            unknown = set(net_arch) - {"pi", "qf"}
+            if unknown or not {"pi", "qf"} <= set(net_arch):
+                raise ValueError(
+                    f"net_arch as a dict needs exactly the keys 'pi' and 'qf', got {sorted(net_arch)}"
+                )
+            actor_arch, critic_arch = net_arch["pi"], net_arch["qf"]
+        else:
+            actor_arch = critic_arch = net_arch
+        self.net_arch = net_arch
+        self.actor_arch = _check_net_arch(actor_arch, "net_arch (pi)")
+        self.critic_arch = _check_net_arch(critic_arch, "net_arch (qf)")
+        if n_heads < 2:
+            raise ValueError(f"n_heads must be at least 2 (one reward head and the cost head), got {n_heads}")
+        if n_critics < 1:
+            raise ValueError(f"n_critics must be at least 1, got {n_critics}")
+        self.n_heads, self.n_critics = n_heads, n_critics
+        self._build(lr_schedule)
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        # The features extractor is a plain flatten (no parameters), shared by all networks
+        self.features_extractor = self.make_features_extractor()
+        obs_dim = self.features_extractor.features_dim
+        action_dim = int(np.prod(self.action_space.shape))
+        self.actor = GaussianActor(obs_dim, action_dim, self.actor_arch)
+        self.actor_target = GaussianActor(obs_dim, action_dim, self.actor_arch)
+        self.actor_target.load_state_dict(self.actor.state_dict())
+        critic_args = (obs_dim, action_dim, self.n_heads, self.n_critics, self.critic_arch)
+        self.critic = EnsembleCritic(*critic_args)
+        self.critic_target = EnsembleCritic(*critic_args)
+        self.critic_target.load_state_dict(self.critic.state_dict())
+        self.actor_target.requires_grad_(False)
+        self.critic_target.requires_grad_(False)
+        lr = lr_schedule(1)
+        self.actor.optimizer = self.optimizer_class(self.actor.parameters(), lr=lr, **self.optimizer_kwargs)
+        self.critic.optimizer = self.optimizer_class(self.critic.parameters(), lr=lr, **self.optimizer_kwargs)
+        low, high = self.action_space.low, self.action_space.high
+        self.register_buffer("action_low", th.as_tensor(low, dtype=th.float32), persistent=False)
+        self.register_buffer("action_high", th.as_tensor(high, dtype=th.float32), persistent=False)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(
+            dict(
+                net_arch=self.net_arch,
+                n_heads=self.n_heads,
+                n_critics=self.n_critics,
+                lr_schedule=self._dummy_schedule,  # dummy lr schedule, not needed for loading policy alone
+                features_extractor_class=self.features_extractor_class,
+                features_extractor_kwargs=self.features_extractor_kwargs,
+                optimizer_class=self.optimizer_class,
+                optimizer_kwargs=self.optimizer_kwargs,
+            )
+        )
+        return data
+
+    def obs_features(self, obs: PyTorchObs) -> th.Tensor:
+        """Preprocessed, flattened observations ``(B, d)``."""
+        return self.extract_features(obs, self.features_extractor)
+
+    def forward(self, obs: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+        return self._predict(obs, deterministic=deterministic)
+
+    def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+        features = self.obs_features(observation)
+        if deterministic:
+            action = self.actor(features)[0]
+        else:
+            action = self.actor.sample(features)
+        # From the normalized space [-1, 1] to the Box (predict() then clips to the Box)
+        return self.action_low + 0.5 * (action + 1.0) * (self.action_high - self.action_low)
+
+    def set_training_mode(self, mode: bool) -> None:
+        self.actor.train(mode)
+        self.critic.train(mode)
+        self.training = mode
+
+
+MlpPolicy = MPACPolicy

@@ -1,0 +1,117 @@
+"""Policies: shapes, the batched critic ensemble equals a per-member reference, actor and predict."""
+
+import numpy as np
+import pytest
+import torch as th
+import torch.nn.functional as F
+from gymnasium import spaces
+
+from sb3_mpac.mpac.policies import INIT_STD, MIN_STD, MPACPolicy
+
+OBS = spaces.Box(-5, 5, (4,), np.float32)
+ACT = spaces.Box(np.array([-2.0, 0.0], np.float32), np.array([2.0, 1.0], np.float32))
+
+
+def make_policy(**kwargs):
+    kwargs.setdefault("net_arch", [8, 8])
+    return MPACPolicy(OBS, ACT, lambda _: 1e-3, n_heads=3, n_critics=2, **kwargs)
+
+
+def reference_member(critic, e, obs, actions):
+    """One member of the ensemble, computed the plain way: cat, Linear, LayerNorm, tanh, ELU."""
+    weight = th.cat([critic.first_obs[e], critic.first_act[e]], dim=0)
+    h = th.cat([obs, actions], dim=-1) @ weight + critic.first_bias[e, 0]
+    h = F.layer_norm(h, h.shape[-1:]) * critic.first_norm.weight[e, 0] + critic.first_norm.bias[e, 0]
+    h = th.tanh(h)
+    for layer in critic.hidden:
+        h = F.elu(h @ layer.weight[e] + layer.bias[e, 0])
+    return (h @ critic.out.weight[e] + critic.out.bias[e, 0]).squeeze(-1)
+
+
+def randomize(module):
+    with th.no_grad():
+        for param in module.parameters():
+            param.normal_()
+
+
+def test_ensemble_equals_per_member_reference():
+    th.manual_seed(0)
+    critic = make_policy().critic
+    randomize(critic)  # so that the final small init does not hide differences
+    obs, actions = th.randn(5, 4), th.randn(5, 2)
+    q = critic(obs, actions)
+    assert q.shape == (6, 5)
+    for e in range(6):
+        th.testing.assert_close(q[e], reference_member(critic, e, obs, actions))
+    # Per-member inputs (E, B, .) give each member its own input
+    obs_e, actions_e = th.randn(6, 5, 4), th.randn(6, 5, 2)
+    q_e = critic(obs_e, actions_e)
+    for e in range(6):
+        th.testing.assert_close(q_e[e], reference_member(critic, e, obs_e[e], actions_e[e]))
+    # K action rows per observation: row k * B + b pairs with observation b
+    many = th.randn(3 * 5, 2)
+    th.testing.assert_close(critic(obs, many), critic(obs.repeat(3, 1), many))
+    # Only the first members
+    th.testing.assert_close(critic(obs, actions, n_members=4), q[:4])
+    assert critic.heads(obs, actions).shape == (3, 2, 5)
+
+
+def test_per_member_actions_give_per_head_gradients_in_one_backward():
+    th.manual_seed(1)
+    critic = make_policy().critic
+    randomize(critic)
+    obs = th.randn(5, 4)
+    actions = th.randn(6, 5, 2, requires_grad=True)
+    (grad,) = th.autograd.grad(critic(obs, actions).sum(), actions)
+    for e in range(6):
+        a = actions[e].detach().requires_grad_()
+        (expected,) = th.autograd.grad(reference_member(critic, e, obs, a).sum(), a)
+        th.testing.assert_close(grad[e], expected)
+
+
+def test_members_have_independent_parameters_and_targets_start_equal():
+    policy = make_policy()
+    w = policy.critic.first_obs
+    assert not th.allclose(w[0], w[1]) and not th.allclose(w[0], w[2])
+    for p, p_t in zip(policy.critic.parameters(), policy.critic_target.parameters(), strict=True):
+        assert th.equal(p, p_t) and not p_t.requires_grad
+    for p, p_t in zip(policy.actor.parameters(), policy.actor_target.parameters(), strict=True):
+        assert th.equal(p, p_t) and not p_t.requires_grad
+
+
+def test_actor_starts_near_init_std_and_predict_is_mean_mapped_to_box():
+    th.manual_seed(2)
+    policy = make_policy()
+    obs = np.random.default_rng(0).normal(size=(7, 4)).astype(np.float32)
+    mean, std = policy.actor(th.as_tensor(obs))
+    assert mean.shape == std.shape == (7, 2)
+    assert th.all((std > INIT_STD - 0.01) & (std < INIT_STD + MIN_STD + 0.01))
+    action, _ = policy.predict(obs, deterministic=True)
+    expected = ACT.low + 0.5 * (mean.detach().numpy() + 1) * (ACT.high - ACT.low)
+    np.testing.assert_allclose(action, np.clip(expected, ACT.low, ACT.high), rtol=1e-5, atol=1e-6)
+    # Stochastic actions are clipped to the Box
+    with th.no_grad():
+        policy.actor.head.bias[2:] = 10.0  # huge std
+    sampled, _ = policy.predict(obs, deterministic=False)
+    assert np.all(sampled >= ACT.low) and np.all(sampled <= ACT.high)
+    assert np.any(sampled == ACT.low) or np.any(sampled == ACT.high)
+
+
+def test_net_arch_list_dict_and_default():
+    assert make_policy(net_arch=None).critic.first_obs.shape == (6, 4, 256)
+    policy = make_policy(net_arch=dict(pi=[5], qf=[7, 9]))
+    assert policy.actor.head.in_features == 5
+    assert len(policy.critic.hidden) == 1 and policy.critic.out.weight.shape == (6, 9, 1)
+
+
+@pytest.mark.parametrize("net_arch", [[], [0, 3], dict(pi=[4]), dict(pi=[4], qf=[4], vf=[4]), "big"])
+def test_bad_net_arch(net_arch):
+    with pytest.raises(ValueError, match="net_arch"):
+        make_policy(net_arch=net_arch)
+
+
+def test_bad_spaces_and_heads():
+    with pytest.raises(ValueError, match="Box"):
+        MPACPolicy(OBS, spaces.Discrete(3), lambda _: 1e-3)
+    with pytest.raises(ValueError, match="n_heads"):
+        MPACPolicy(OBS, ACT, lambda _: 1e-3, n_heads=1)
