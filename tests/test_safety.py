@@ -1,0 +1,97 @@
+"""Tests of the CRPO switch and the Lagrangian multiplier (sb3_mpac.common.safety)."""
+
+import pytest
+import torch as th
+
+from sb3_mpac.common.safety import (
+    crpo_use_cost,
+    discounted_budget,
+    lagrangian_objective,
+    multiplier_loss,
+    multiplier_value,
+    safe_objective,
+)
+
+
+def test_discounted_budget():
+    assert discounted_budget(100) == pytest.approx(10.0)
+    assert discounted_budget(100, horizon=1000, gamma=0.99) == pytest.approx(10.0)
+    assert discounted_budget(0) == 0.0
+    assert discounted_budget(50, horizon=500, gamma=0.9) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize(
+    "kwargs, fragment",
+    [
+        ({"cost_limit": -1}, "cost_limit must be >= 0"),
+        ({"cost_limit": float("nan")}, "cost_limit"),
+        ({"cost_limit": "100"}, "cost_limit"),
+        ({"cost_limit": 100, "horizon": 0}, "horizon"),
+        ({"cost_limit": 100, "horizon": 10.5}, "horizon"),
+        ({"cost_limit": 100, "gamma": 1.0}, "gamma"),
+        ({"cost_limit": 100, "gamma": 0.0}, "gamma"),
+        ({"cost_limit": 100, "gamma": -0.5}, "gamma"),
+    ],
+)
+def test_discounted_budget_bad_input(kwargs, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        discounted_budget(**kwargs)
+
+
+def test_crpo_switches_exactly_when_estimate_exceeds_budget():
+    budget = 10.0
+    estimates = th.tensor([9.0, 9.999, 10.0, 10.001, 11.0])
+    use_cost = crpo_use_cost(estimates, budget)
+    assert use_cost.dtype == th.bool
+    assert use_cost.tolist() == [False, False, False, True, True]
+    assert bool(crpo_use_cost(th.tensor(10.5), th.tensor(10.0)))
+    assert not bool(crpo_use_cost(10.0, 10.0))
+    with pytest.raises(ValueError, match="budget"):
+        crpo_use_cost(th.tensor(1.0), float("nan"))
+
+
+def test_safe_objective_picks_cost_objective_in_cost_mode():
+    q_r = th.tensor([[1.0, 2.0], [3.0, 4.0]])
+    q_c = th.tensor([[5.0, 6.0], [7.0, 8.0]])
+    th.testing.assert_close(safe_objective(q_r, q_c, crpo_use_cost(th.tensor(11.0), 10.0)), -q_c)
+    th.testing.assert_close(safe_objective(q_r, q_c, crpo_use_cost(th.tensor(10.0), 10.0)), q_r)
+    with pytest.raises(ValueError, match="same shape"):
+        safe_objective(q_r, q_c[0], th.tensor(True))
+
+
+def test_lagrangian_objective():
+    q_r, q_c = th.tensor([1.0, 2.0]), th.tensor([0.5, 1.0])
+    th.testing.assert_close(lagrangian_objective(q_r, q_c, th.tensor(2.0)), th.tensor([0.0, 0.0]))
+    th.testing.assert_close(lagrangian_objective(q_r, q_c, 0.0), q_r)
+    with pytest.raises(ValueError, match="same shape"):
+        lagrangian_objective(q_r, q_c[:1], 1.0)
+
+
+@pytest.mark.parametrize("violated", [True, False])
+def test_multiplier_rises_while_violated_and_falls_when_satisfied(violated):
+    raw = th.nn.Parameter(th.tensor(0.0))
+    optimizer = th.optim.Adam([raw], lr=0.01)
+    budget = 10.0
+    cost_estimate = th.tensor(12.0 if violated else 8.0, requires_grad=True)
+    values = [float(multiplier_value(raw.detach()))]
+    for _ in range(20):
+        optimizer.zero_grad()
+        multiplier_loss(raw, cost_estimate, budget).backward()
+        optimizer.step()
+        values.append(float(multiplier_value(raw.detach())))
+    assert cost_estimate.grad is None  # the violation is detached
+    steps = th.diff(th.tensor(values))
+    if violated:
+        assert th.all(steps > 0)
+    else:
+        assert th.all(steps < 0) and values[-1] >= 0
+
+
+def test_multiplier_loss_gradient_sign_and_value():
+    raw = th.tensor(0.3, requires_grad=True)
+    loss = multiplier_loss(raw, th.tensor([11.0, 13.0]), th.tensor(10.0))  # mean estimate 12
+    (grad,) = th.autograd.grad(loss, raw)
+    th.testing.assert_close(loss, -th.nn.functional.softplus(th.tensor(0.3)) * 2.0)
+    th.testing.assert_close(grad, -th.sigmoid(th.tensor(0.3)) * 2.0)
+    with pytest.raises(ValueError, match="budget"):
+        multiplier_loss(raw, 1.0, "10")
