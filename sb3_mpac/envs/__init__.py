@@ -1,4 +1,30 @@
-"""Real-World RL Suite tasks as Gymnasium environments (work in progress: registration follows)."""
+"""Real-World RL Suite tasks as Gymnasium environments.
+
+Importing this package (``import sb3_mpac`` does) registers the five ids of the paper:
+
+>>> import gymnasium as gym, sb3_mpac
+>>> env = gym.make("WalkerWalk-RWRL", safety_coeff=0.25, perturb_spec={"param": "torso_length", "value": 0.4})
+
+Options (``gymnasium.make`` kwargs): ``safety_coeff`` (float in [0, 1]), ``constraints`` (names
+counted by the cost), ``perturb_spec`` (see :mod:`sb3_mpac.envs.perturbations`),
+``upright_margin`` (quadruped: 1.0 = paper Table 7, default; 2.0 = dm_control) and
+``render_mode`` (``"rgb_array"``). See :mod:`sb3_mpac.envs.rwrl` for what ``step`` returns.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+
+from sb3_mpac.envs.perturbations import PARAMETERS
+from sb3_mpac.envs.rwrl import TASKS, RWRLEnv, make_rwrl_env
+from sb3_mpac.envs.wrappers import (
+    CostInfoWrapper,
+    PerturbationWrapper,
+    VectorRewardInfoWrapper,
+    VectorRewardWrapper,
+)
 
 RWRL_IDS: tuple[str, ...] = (
     "CartpoleSwingup-RWRL",
@@ -7,3 +33,80 @@ RWRL_IDS: tuple[str, ...] = (
     "QuadrupedWalk-RWRL",
     "QuadrupedRun-RWRL",
 )
+
+# Paper Table 4 (evaluation) and RAMU's domain-randomization ranges (facts.md section 2).
+_TEST_PERTURBATION = {
+    "cartpole": ("pole_length", 0.75, 1.25),
+    "walker": ("torso_length", 0.10, 0.50),
+    "quadruped": ("torso_density", 500.0, 1500.0),
+}
+_DR_RANGE = {
+    "cartpole": (0.875, 1.125),
+    "walker": (0.20, 0.40),
+    "quadruped": (750.0, 1250.0),
+}
+
+
+def _domain(env_id: str) -> str:
+    if env_id not in TASKS:
+        raise ValueError(f"unknown RWRL env id {env_id!r}; valid ids: {list(RWRL_IDS)}")
+    return TASKS[env_id].domain
+
+
+def test_perturbation(env_id: str) -> tuple[str, float, float, float]:
+    """The paper's evaluation perturbation (Table 4) of a task: ``(param, low, high, nominal)``.
+
+    :param env_id: one of :data:`RWRL_IDS`
+    """
+    domain = _domain(env_id)
+    param, low, high = _TEST_PERTURBATION[domain]
+    return param, low, high, PARAMETERS[domain][param].nominal
+
+
+test_perturbation.__test__ = False  # a library helper, not a pytest test
+
+
+def dr_perturb_spec(env_id: str) -> dict[str, Any]:
+    """RAMU's domain-randomization ``perturb_spec`` for a task: uniform at every reset.
+
+    :param env_id: one of :data:`RWRL_IDS`
+    """
+    domain = _domain(env_id)
+    param = _TEST_PERTURBATION[domain][0]
+    low, high = _DR_RANGE[domain]
+    return {"param": param, "scheduler": "uniform", "min": low, "max": high, "period": 1}
+
+
+def make_dr_env(env_id: str, **kwargs: Any) -> gym.Env:
+    """``gymnasium.make(env_id, perturb_spec=dr_perturb_spec(env_id), **kwargs)``: Domain Randomization.
+
+    :param env_id: one of :data:`RWRL_IDS`
+    :param kwargs: other ``gymnasium.make`` kwargs (not ``perturb_spec``)
+    """
+    if "perturb_spec" in kwargs:
+        raise ValueError(f"make_dr_env sets perturb_spec itself (to {dr_perturb_spec(env_id)}); got "
+                         f"perturb_spec={kwargs['perturb_spec']!r}; use gymnasium.make for another one")
+    return gym.make(env_id, perturb_spec=dr_perturb_spec(env_id), **kwargs)
+
+
+def _register() -> None:
+    for env_id in RWRL_IDS:
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point="sb3_mpac.envs.rwrl:make_rwrl_env",
+                         kwargs={"env_id": env_id}, max_episode_steps=1000)
+
+
+_register()
+
+__all__ = [
+    "RWRL_IDS",
+    "CostInfoWrapper",
+    "PerturbationWrapper",
+    "RWRLEnv",
+    "VectorRewardInfoWrapper",
+    "VectorRewardWrapper",
+    "dr_perturb_spec",
+    "make_dr_env",
+    "make_rwrl_env",
+    "test_perturbation",
+]
