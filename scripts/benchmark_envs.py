@@ -65,8 +65,14 @@ def main() -> None:
         for _ in range(args.repeats):
             bare = max(bare, bare_sps(t.domain, t.task, actions))
             ours = max(ours, registered_sps(env_id, actions))
-        rows.append({"env_id": env_id, "bare_sps": round(bare, 1), "registered_sps": round(ours, 1),
-                     "ratio": round(ours / bare, 3)})
+        rows.append(
+            {
+                "env_id": env_id,
+                "bare_sps": round(bare, 1),
+                "registered_sps": round(ours, 1),
+                "ratio": round(ours / bare, 3),
+            }
+        )
         print(f"{env_id:<22}{bare:>17.0f}{ours:>12.0f}{ours / bare:>8.3f}")
     print(json.dumps({"benchmark": "envs", "steps": args.steps, "repeats": args.repeats, "rows": rows}))
 

@@ -84,16 +84,22 @@ def make_dr_env(env_id: str, **kwargs: Any) -> gym.Env:
     :param kwargs: other ``gymnasium.make`` kwargs (not ``perturb_spec``)
     """
     if "perturb_spec" in kwargs:
-        raise ValueError(f"make_dr_env sets perturb_spec itself (to {dr_perturb_spec(env_id)}); got "
-                         f"perturb_spec={kwargs['perturb_spec']!r}; use gymnasium.make for another one")
+        raise ValueError(
+            f"make_dr_env sets perturb_spec itself (to {dr_perturb_spec(env_id)}); got "
+            f"perturb_spec={kwargs['perturb_spec']!r}; use gymnasium.make for another one"
+        )
     return gym.make(env_id, perturb_spec=dr_perturb_spec(env_id), **kwargs)
 
 
 def _register() -> None:
     for env_id in RWRL_IDS:
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point="sb3_mpac.envs.rwrl:make_rwrl_env",
-                         kwargs={"env_id": env_id}, max_episode_steps=1000)
+            gym.register(
+                id=env_id,
+                entry_point="sb3_mpac.envs.rwrl:make_rwrl_env",
+                kwargs={"env_id": env_id},
+                max_episode_steps=1000,
+            )
 
 
 _register()

@@ -271,12 +271,15 @@ def parse_perturb_spec(domain: str, spec: Mapping[str, Any] | PerturbSpec | None
     get_param(domain, param)
     scheduler = spec.get("scheduler", "constant")
     if scheduler not in SCHEDULERS:
-        raise ValueError(f"unknown perturbation scheduler {scheduler!r}; valid schedulers: {list(SCHEDULERS)}")
+        raise ValueError(
+            f"unknown perturbation scheduler {scheduler!r}; valid schedulers: {list(SCHEDULERS)}"
+        )
     valid_keys = _FIXED_KEYS if scheduler == "constant" else _UNIFORM_KEYS
     unknown = sorted(set(spec) - valid_keys)
     if unknown:
         raise ValueError(
-            f"unknown perturb_spec key(s) {unknown} for scheduler {scheduler!r}; valid keys: {sorted(valid_keys)}"
+            f"unknown perturb_spec key(s) {unknown} for scheduler {scheduler!r}; "
+            f"valid keys: {sorted(valid_keys)}"
         )
     if scheduler == "constant":
         if "value" not in spec:

@@ -83,7 +83,9 @@ TASKS: dict[str, RWRLTask] = {
 _TASK_BY_DM = {(t.domain, t.task): t for t in TASKS.values()}
 
 
-def tolerance(x: float, lower: float, upper: float, margin: float, sigmoid: str, value_at_margin: float) -> float:
+def tolerance(
+    x: float, lower: float, upper: float, margin: float, sigmoid: str, value_at_margin: float
+) -> float:
     """dm_control's ``rewards.tolerance`` for a scalar and ``margin > 0`` (facts.md section 3).
 
     1 inside ``[lower, upper]``; outside, with ``d = distance / margin``: gaussian
@@ -230,15 +232,22 @@ class WalkerProbe(_Probe):
         )
 
     def _stand(self) -> tuple[float, float]:
-        standing = tolerance(float(self.xpos[self._torso, 2]), walker._STAND_HEIGHT, math.inf,
-                             walker._STAND_HEIGHT / 2, "gaussian", 0.1)
+        standing = tolerance(
+            float(self.xpos[self._torso, 2]),
+            walker._STAND_HEIGHT,
+            math.inf,
+            walker._STAND_HEIGHT / 2,
+            "gaussian",
+            0.1,
+        )
         upright = (1.0 + float(self.xmat[self._torso, 8])) / 2.0
         return (3.0 * standing + upright) / 4.0, upright
 
     def base_reward(self) -> float:
         stand, _ = self._stand()
-        move = tolerance(float(self.sensordata[self._com_vel]), self._speed, math.inf, self._speed / 2,
-                         "linear", 0.5)
+        move = tolerance(
+            float(self.sensordata[self._com_vel]), self._speed, math.inf, self._speed / 2, "linear", 0.5
+        )
         return stand * (5.0 * move + 1.0) / 6.0
 
     def reward_components(self, base_reward: float) -> tuple[float, float, float]:
@@ -280,8 +289,9 @@ class QuadrupedProbe(_Probe):
         )
 
     def _move(self) -> float:
-        return tolerance(float(self.sensordata[self._velocimeter]), self._speed, math.inf, self._speed,
-                         "linear", 0.5)
+        return tolerance(
+            float(self.sensordata[self._velocimeter]), self._speed, math.inf, self._speed, "linear", 0.5
+        )
 
     def base_reward(self) -> float:
         # dm_control: upright with deviation 0 -> bounds (1, inf), margin 1 + cos(0) = 2.
@@ -290,7 +300,9 @@ class QuadrupedProbe(_Probe):
 
     def reward_components(self, base_reward: float) -> tuple[float, float, float]:
         move = self._move()
-        upright = tolerance(float(self.xmat[self._torso, 8]), 1.0, math.inf, self.upright_margin, "linear", 0.0)
+        upright = tolerance(
+            float(self.xmat[self._torso, 8]), 1.0, math.inf, self.upright_margin, "linear", 0.0
+        )
         return move, upright, move * upright
 
 
@@ -319,19 +331,28 @@ def make_dm_env(domain: str, task: str, seed: int | None = None) -> control.Envi
     rng = np.random.RandomState(seed)
     if domain == "cartpole":
         physics = cartpole.Physics.from_xml_string(xml, common.ASSETS)
-        return control.Environment(physics, cartpole.Balance(swing_up=True, sparse=False, random=rng),
-                                   time_limit=cartpole._DEFAULT_TIME_LIMIT)
+        return control.Environment(
+            physics,
+            cartpole.Balance(swing_up=True, sparse=False, random=rng),
+            time_limit=cartpole._DEFAULT_TIME_LIMIT,
+        )
     if domain == "walker":
         physics = walker.Physics.from_xml_string(xml, common.ASSETS)
         speed = walker._RUN_SPEED if task == "run" else walker._WALK_SPEED
-        return control.Environment(physics, walker.PlanarWalker(move_speed=speed, random=rng),
-                                   time_limit=walker._DEFAULT_TIME_LIMIT,
-                                   control_timestep=walker._CONTROL_TIMESTEP)
+        return control.Environment(
+            physics,
+            walker.PlanarWalker(move_speed=speed, random=rng),
+            time_limit=walker._DEFAULT_TIME_LIMIT,
+            control_timestep=walker._CONTROL_TIMESTEP,
+        )
     physics = quadruped.Physics.from_xml_string(xml, common.ASSETS)
     speed = quadruped._RUN_SPEED if task == "run" else quadruped._WALK_SPEED
-    return control.Environment(physics, _UprightMove(desired_speed=speed, random=rng),
-                               time_limit=quadruped._DEFAULT_TIME_LIMIT,
-                               control_timestep=quadruped._CONTROL_TIMESTEP)
+    return control.Environment(
+        physics,
+        _UprightMove(desired_speed=speed, random=rng),
+        time_limit=quadruped._DEFAULT_TIME_LIMIT,
+        control_timestep=quadruped._CONTROL_TIMESTEP,
+    )
 
 
 def check_safety_coeff(value: Any) -> float:
@@ -389,8 +410,9 @@ class RWRLEnv(gym.Env[np.ndarray, np.ndarray]):
         self.domain, self.task_name, self.env_id = domain, task, paper.env_id
         self.safety_coeff = paper.safety_coeff if safety_coeff is None else check_safety_coeff(safety_coeff)
         self.constraint_names = list(PROBES[domain].constraint_names)
-        self.cost_constraints = list(check_constraints(domain, paper.constraint if constraints is None
-                                                       else constraints))
+        self.cost_constraints = list(
+            check_constraints(domain, paper.constraint if constraints is None else constraints)
+        )
         self._active = [self.constraint_names.index(n) for n in self.cost_constraints]
         self.time_limit = time_limit
         self.render_mode = render_mode
@@ -407,16 +429,18 @@ class RWRLEnv(gym.Env[np.ndarray, np.ndarray]):
         obs = self._observation()
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=obs.shape, dtype=np.float32)
         spec = self.dm_env.action_spec()
-        self.action_space = spaces.Box(spec.minimum.astype(np.float32), spec.maximum.astype(np.float32),
-                                       dtype=np.float32)
+        self.action_space = spaces.Box(
+            spec.minimum.astype(np.float32), spec.maximum.astype(np.float32), dtype=np.float32
+        )
         self._steps = 0
 
     def _observation(self) -> np.ndarray:
         obs = self.dm_task.get_observation(self.physics)
         return np.concatenate([np.ravel(v) for v in obs.values()], dtype=np.float32)
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start an episode; ``seed`` reseeds the dm_control task's ``RandomState``."""
         super().reset(seed=seed)
         if seed is not None:
@@ -476,7 +500,12 @@ def make_rwrl_env(env_id: str, **options: Any) -> gym.Env:
         if paper.domain != "quadruped":
             raise ValueError(f"upright_margin applies only to the quadruped tasks, not {env_id}")
         vector_kwargs = {"upright_margin": options["upright_margin"]}
-    env = RWRLEnv(paper.domain, paper.task, safety_coeff=options.get("safety_coeff"),
-                  constraints=options.get("constraints"), render_mode=options.get("render_mode"))
+    env = RWRLEnv(
+        paper.domain,
+        paper.task,
+        safety_coeff=options.get("safety_coeff"),
+        constraints=options.get("constraints"),
+        render_mode=options.get("render_mode"),
+    )
     env = VectorRewardWrapper(env, **vector_kwargs)
     return PerturbationWrapper(env, options.get("perturb_spec"))

@@ -32,7 +32,12 @@ import gymnasium as gym
 import numpy as np
 from dm_control.suite import cartpole, common, quadruped, walker
 
-from sb3_mpac.envs.perturbations import PerturbSpec, check_domain_task, parse_perturb_spec, perturbed_model_xml
+from sb3_mpac.envs.perturbations import (
+    PerturbSpec,
+    check_domain_task,
+    parse_perturb_spec,
+    perturbed_model_xml,
+)
 from sb3_mpac.envs.rwrl import PROBES, REWARD_RISKS, TASKS
 
 
@@ -72,8 +77,10 @@ def _domain_task(env: gym.Env, domain: str | None, task: str | None) -> tuple[st
             speeds = {quadruped._WALK_SPEED: "walk", quadruped._RUN_SPEED: "run"}
             domain, task = domain or "quadruped", task or speeds.get(dm_task._desired_speed)
     if domain is None or task is None:
-        raise ValueError("cannot tell the dm_control task of this env; pass domain= and task= "
-                         "(cartpole/swingup, walker/walk|run, quadruped/walk|run)")
+        raise ValueError(
+            "cannot tell the dm_control task of this env; pass domain= and task= "
+            "(cartpole/swingup, walker/walk|run, quadruped/walk|run)"
+        )
     check_domain_task(domain, task)
     return domain, task
 
@@ -94,19 +101,32 @@ class VectorRewardWrapper(gym.Wrapper):
         (Table 7, default), 2.0 = dm_control's reward term
     """
 
-    def __init__(self, env: gym.Env | dm_env.Environment, domain: str | None = None, task: str | None = None,
-                 upright_margin: float | None = None) -> None:
+    def __init__(
+        self,
+        env: gym.Env | dm_env.Environment,
+        domain: str | None = None,
+        task: str | None = None,
+        upright_margin: float | None = None,
+    ) -> None:
         env = _as_gym(env)
         super().__init__(env)
         self.domain, self.task_name = _domain_task(env, domain, task)
         if upright_margin is not None:
             if self.domain != "quadruped":
                 raise ValueError(f"upright_margin applies only to quadruped, not {self.domain}")
-            if isinstance(upright_margin, bool) or not isinstance(upright_margin, int | float) or upright_margin <= 0:
-                raise ValueError(f"upright_margin must be a positive number (paper 1.0, dm_control 2.0), "
-                                 f"got {upright_margin!r}")
+            if (
+                isinstance(upright_margin, bool)
+                or not isinstance(upright_margin, int | float)
+                or upright_margin <= 0
+            ):
+                raise ValueError(
+                    f"upright_margin must be a positive number (paper 1.0, dm_control 2.0), "
+                    f"got {upright_margin!r}"
+                )
         self.upright_margin = 1.0 if upright_margin is None else float(upright_margin)
-        safety_coeff = getattr(env.unwrapped, "safety_coeff", _paper_safety_coeff(self.domain, self.task_name))
+        safety_coeff = getattr(
+            env.unwrapped, "safety_coeff", _paper_safety_coeff(self.domain, self.task_name)
+        )
         self._probe = PROBES[self.domain](_physics_of(env), self.task_name, safety_coeff, self.upright_margin)
         self.reward_names: list[str] = list(self._probe.reward_names)
         self.reward_risks: list[str] = list(REWARD_RISKS)
@@ -139,8 +159,13 @@ class PerturbationWrapper(gym.Wrapper):
 
     _SEED_KEY = (0x5EED,)  # keeps the draws independent of the env's own seeded streams
 
-    def __init__(self, env: gym.Env | dm_env.Environment, perturb_spec: dict[str, Any] | PerturbSpec | None = None,
-                 domain: str | None = None, task: str | None = None) -> None:
+    def __init__(
+        self,
+        env: gym.Env | dm_env.Environment,
+        perturb_spec: dict[str, Any] | PerturbSpec | None = None,
+        domain: str | None = None,
+        task: str | None = None,
+    ) -> None:
         env = _as_gym(env)
         super().__init__(env)
         self.domain, self.task_name = _domain_task(env, domain, task)
@@ -159,7 +184,9 @@ class PerturbationWrapper(gym.Wrapper):
             return {}
         return {self.perturb_spec.param: self._value}
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
         spec = self.perturb_spec
         if seed is not None:
             self._rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=self._SEED_KEY))
@@ -192,7 +219,9 @@ class CostInfoWrapper(gym.Wrapper):
         usual 5-tuple and the cost comes from this callable
     """
 
-    def __init__(self, env: gym.Env, cost_fn: Callable[[Any, Any, dict[str, Any]], float] | None = None) -> None:
+    def __init__(
+        self, env: gym.Env, cost_fn: Callable[[Any, Any, dict[str, Any]], float] | None = None
+    ) -> None:
         if cost_fn is not None and not callable(cost_fn):
             raise TypeError(f"cost_fn must be callable cost_fn(obs, action, info) -> float, got {cost_fn!r}")
         super().__init__(env)
@@ -202,8 +231,11 @@ class CostInfoWrapper(gym.Wrapper):
         out = self.env.step(action)
         expected = 5 if self.cost_fn is not None else 6
         if len(out) != expected:
-            form = ("(obs, reward, terminated, truncated, info) with cost_fn" if self.cost_fn is not None
-                    else "(obs, reward, cost, terminated, truncated, info) without cost_fn")
+            form = (
+                "(obs, reward, terminated, truncated, info) with cost_fn"
+                if self.cost_fn is not None
+                else "(obs, reward, cost, terminated, truncated, info) without cost_fn"
+            )
             raise ValueError(f"step returned a {len(out)}-tuple; CostInfoWrapper expects {form}")
         if self.cost_fn is None:
             obs, reward, cost, terminated, truncated, info = out
@@ -229,8 +261,13 @@ class VectorRewardInfoWrapper(gym.Wrapper):
         ``"expectation"`` for each
     """
 
-    def __init__(self, env: gym.Env, weights: Sequence[float] | np.ndarray | None = None,
-                 reward_names: Sequence[str] | None = None, reward_risks: Sequence[str] | None = None) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        weights: Sequence[float] | np.ndarray | None = None,
+        reward_names: Sequence[str] | None = None,
+        reward_risks: Sequence[str] | None = None,
+    ) -> None:
         super().__init__(env)
         if weights is not None:
             dim = int(np.asarray(weights).size)
@@ -239,13 +276,17 @@ class VectorRewardInfoWrapper(gym.Wrapper):
         else:
             space = getattr(env.unwrapped, "reward_space", None)
             if space is None or getattr(space, "shape", None) is None or len(space.shape) != 1:
-                raise ValueError("cannot tell the reward dimension: the env has no 1-d reward_space; "
-                                 "pass weights= or reward_names=")
+                raise ValueError(
+                    "cannot tell the reward dimension: the env has no 1-d reward_space; "
+                    "pass weights= or reward_names="
+                )
             dim = int(space.shape[0])
         self.weights = np.ones(dim) if weights is None else np.asarray(weights, dtype=np.float64).reshape(-1)
         if not np.all(np.isfinite(self.weights)):
             raise ValueError(f"weights must be finite numbers, got {weights!r}")
-        self.reward_names = list(reward_names) if reward_names is not None else [f"reward_{i}" for i in range(dim)]
+        self.reward_names = (
+            list(reward_names) if reward_names is not None else [f"reward_{i}" for i in range(dim)]
+        )
         self.reward_risks = list(reward_risks) if reward_risks is not None else ["expectation"] * dim
         for name, value in (("reward_names", self.reward_names), ("reward_risks", self.reward_risks)):
             if len(value) != dim:
@@ -255,8 +296,10 @@ class VectorRewardInfoWrapper(gym.Wrapper):
         obs, reward, terminated, truncated, info = self.env.step(action)
         vector = np.asarray(reward, dtype=np.float64).reshape(-1)
         if vector.shape != self.weights.shape:
-            raise ValueError(f"step returned a reward of shape {np.shape(reward)}, expected "
-                             f"({self.weights.size},) vector rewards")
+            raise ValueError(
+                f"step returned a reward of shape {np.shape(reward)}, expected "
+                f"({self.weights.size},) vector rewards"
+            )
         info = dict(info)
         info["vector_reward"] = vector.astype(np.float32)
         return obs, float(self.weights @ vector), terminated, truncated, info
