@@ -5,5 +5,8 @@ Importing the package registers the Real-World RL Suite environments with Gymnas
 """
 
 from sb3_mpac import envs  # noqa: F401  (registers the RWRL ids)
+from sb3_mpac.mpac import CRPO, MPAC, MPO, RAMU, VDSafe
+
+__all__ = ["CRPO", "MPAC", "MPO", "RAMU", "VDSafe"]
 
 __version__ = "0.1.0"

@@ -1,0 +1,603 @@
+"""Multi-Perspective Actor-Critic (MPAC) as a Stable-Baselines3 off-policy algorithm."""
+
+from collections import deque
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.utils import polyak_update, safe_mean
+
+from sb3_mpac.common.buffers import MultiObjectiveReplayBuffer, MultiObjectiveReplayBufferSamples
+from sb3_mpac.common.influence import composite_q, fixed_weights, influence_weights, per_head_action_grads
+from sb3_mpac.common.mpo import (
+    action_penalty,
+    decoupled_kl,
+    dual_value,
+    e_step_weights,
+    inverse_softplus,
+    kl_dual_loss,
+    kl_penalty,
+    mstep_nll,
+    solve_temperature,
+)
+from sb3_mpac.common.risk import parse_risk, risk_aggregate, risk_weights
+from sb3_mpac.common.safety import (
+    crpo_use_cost,
+    discounted_budget,
+    lagrangian_objective,
+    multiplier_loss,
+    multiplier_value,
+    safe_objective,
+)
+from sb3_mpac.common.uncertainty import check_epsilon, perturb_next_states
+from sb3_mpac.mpac.policies import EnsembleCritic, GaussianActor, MlpPolicy, MPACPolicy
+
+SelfMPAC = TypeVar("SelfMPAC", bound="MPAC")
+
+SAFETY_MODES = ("crpo", "lagrangian", None)
+WEIGHTINGS = ("influence", "fixed")
+
+
+class MPAC(OffPolicyAlgorithm):
+    """
+    Multi-Perspective Actor-Critic (MPAC): safe, multi-objective, robust off-policy RL on top of MPO.
+
+    One update (Algorithm 1) follows the data path: replay sample ``(s, a, r_vec, c, s')`` ->
+    n perturbed next states (App. D.1) -> target actor and target critic ensemble -> sorted,
+    risk-weighted TD targets per head (Eq. 7, 8, 27-29) -> critic step -> influence weights
+    ``phi(s)`` (Eq. 9-10) -> composite Q (Eq. 11) over N sampled actions -> safety switch picks the
+    objective (Eq. 13-14) -> MPO E-step (temperature) and M-step with decoupled KL duals (App. D.4)
+    -> actor step -> EMA targets. Defaults are the paper's (Table 2, App. D.4).
+
+    The critic has ``m`` reward heads (one per reward component) and a cost head, each with
+    ``n_critics`` twins; targets use the twin minimum for rewards and the twin maximum for the cost.
+
+    Influence weights: the circular dependency phi <-> Q of Sec. 4.2 is resolved as a fixed-point
+    iteration across updates: in every update phi(s) is recomputed from the current online critic's
+    action gradients at ``a = mean of pi(s)`` by ``influence_iters`` steps of
+    ``phi <- softmax(I(s; phi) / tau)`` started from uniform weights (see
+    ``sb3_mpac.common.influence``), the policy is improved against the resulting composite, and the
+    next update measures the influences again under the new critics and policy.
+
+    Budget: ``cost_limit`` is the per-episode budget B on the undiscounted cost. The cost critic
+    estimates a discounted sum, so B is compared on the discounted scale
+    ``(B / cost_horizon) / (1 - gamma)`` (``sb3_mpac.common.safety.discounted_budget``; 10 for the
+    defaults). The cost estimate is the mean target cost-Q over the batch states and sampled actions.
+
+    :param policy: The policy model to use (``"MlpPolicy"``)
+    :param env: The environment to learn from (if registered in Gym, can be str)
+    :param learning_rate: Learning rate of actor and critic (Adam); can be a function of the remaining
+        progress (from 1 to 0)
+    :param buffer_size: Size of the replay buffer
+    :param learning_starts: How many environment steps to collect before learning starts
+    :param batch_size: Minibatch size of each gradient update
+    :param tau: Soft update coefficient of the target critic and target actor (EMA)
+    :param gamma: Discount factor
+    :param train_freq: Update the model every ``train_freq`` steps (Table 2: env batch of 3000)
+    :param gradient_steps: Gradient steps per rollout; -1 means as many as env steps collected
+        (one update per env step, Table 2)
+    :param n_critics: Twin critics per head (the min over twins for rewards, max for the cost)
+    :param n_perturbations: Perturbed next states n per transition (App. D.1)
+    :param perturbation_epsilon: Magnitude eps of the perturbations ``x ~ U[-eps, eps]^d``
+    :param n_action_samples: Actions N sampled per state from the target actor in the E-step
+    :param kl_epsilon: E-step KL bound (temperature dual)
+    :param action_penalty_epsilon: KL bound of the action-penalty E-step (its own temperature)
+    :param kl_mean_epsilon: M-step KL bound on the mean, per action dimension
+    :param kl_std_epsilon: M-step KL bound on the std, per action dimension
+    :param dual_lr: Adam learning rate of the M-step KL duals
+    :param influence_tau: Softmax temperature tau of the influence weights (Eq. 10)
+    :param influence_iters: Fixed-point steps of the influence weights per update
+    :param safety: ``"crpo"`` (switch the E-step to minimizing cost while the estimate exceeds the
+        budget), ``"lagrangian"`` (E-step on ``Q_r - lambda Q_c`` with a learned multiplier) or
+        ``None`` (unconstrained; the cost critic is still trained and logged)
+    :param cost_limit: Per-episode cost budget B (>= 0), converted to the discounted scale (see above)
+    :param cost_horizon: Episode length T used for that conversion
+    :param reward_risks: One risk spec per reward component (``"cvar_0.5"``, ``"wang_0.75"``,
+        ``"expectation"``, ...). ``None``: the env's ``reward_risks`` attribute when it exposes one,
+        else ``"expectation"`` for each component; a single string applies to all components; a list
+        must have one entry per component
+    :param cost_risk: Risk spec of the cost head. Default ``"cvar_0.1"``: strongly risk-averse (the
+        paper only says "strongly risk-averse"); for the cost the highest sampled costs rank worst, so
+        with n = 5 this takes the largest of the 5 perturbed cost targets
+    :param weighting: ``"influence"`` (state-dependent weights of Eq. 9-10) or ``"fixed"``
+    :param fixed_weights: Weights of ``weighting="fixed"`` (one per component, normalized to sum to 1);
+        ``None`` means equal weights
+    :param use_vector_reward: Read ``info["vector_reward"]`` as the reward components; ``False`` makes
+        the scalar reward the single component
+    :param robust: Risk-aware targets over perturbed next states; ``False`` gives the plain TD target
+        with the real next state (MPO, CRPO, VD-Safe)
+    :param lagrangian_lr: Adam learning rate of the Lagrange multiplier (``safety="lagrangian"``)
+    :param replay_buffer_kwargs: Keyword arguments of the replay buffer
+    :param optimize_memory_usage: SB3's memory-efficient replay buffer variant
+    :param policy_kwargs: Additional arguments of the policy (e.g. ``net_arch=[16, 16]``)
+    :param stats_window_size: Window size of the rollout logging (episodes)
+    :param tensorboard_log: The log location for tensorboard (if None, no logging)
+    :param verbose: Verbosity level: 0 no output, 1 info, 2 debug
+    :param seed: Seed of the pseudo random generators
+    :param device: Device (cpu, cuda, ...) on which the code should be run
+    :param _init_setup_model: Whether or not to build the network at the creation of the instance
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
+    policy: MPACPolicy
+    actor: GaussianActor
+    actor_target: GaussianActor
+    critic: EnsembleCritic
+    critic_target: EnsembleCritic
+    replay_buffer: MultiObjectiveReplayBuffer
+
+    def __init__(
+        self,
+        policy: str | type[MPACPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 3e-4,
+        buffer_size: int = 1_000_000,
+        learning_starts: int = 10_000,
+        batch_size: int = 256,
+        tau: float = 0.005,
+        gamma: float = 0.99,
+        train_freq: int | tuple[int, str] = 3000,
+        gradient_steps: int = -1,
+        n_critics: int = 2,
+        n_perturbations: int = 5,
+        perturbation_epsilon: float = 0.1,
+        n_action_samples: int = 20,
+        kl_epsilon: float = 0.1,
+        action_penalty_epsilon: float = 1e-3,
+        kl_mean_epsilon: float = 0.01,
+        kl_std_epsilon: float = 1e-5,
+        dual_lr: float = 0.01,
+        influence_tau: float = 0.1,
+        influence_iters: int = 1,
+        safety: str | None = "crpo",
+        cost_limit: float = 100.0,
+        cost_horizon: int = 1000,
+        reward_risks: str | list[str] | None = None,
+        cost_risk: str = "cvar_0.1",
+        weighting: str = "influence",
+        fixed_weights: list[float] | None = None,
+        use_vector_reward: bool = True,
+        robust: bool = True,
+        lagrangian_lr: float = 1e-3,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
+        optimize_memory_usage: bool = False,
+        policy_kwargs: dict[str, Any] | None = None,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ):
+        super().__init__(
+            policy,
+            env,
+            learning_rate,
+            buffer_size,
+            learning_starts,
+            batch_size,
+            tau,
+            gamma,
+            train_freq,
+            gradient_steps,
+            action_noise=None,
+            replay_buffer_class=MultiObjectiveReplayBuffer,
+            replay_buffer_kwargs=replay_buffer_kwargs,
+            optimize_memory_usage=optimize_memory_usage,
+            policy_kwargs=policy_kwargs,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+            device=device,
+            seed=seed,
+            sde_support=False,
+            supported_action_spaces=None,
+            support_multi_env=True,
+        )
+        self.n_critics = n_critics
+        self.n_perturbations = n_perturbations
+        self.perturbation_epsilon = perturbation_epsilon
+        self.n_action_samples = n_action_samples
+        self.kl_epsilon = kl_epsilon
+        self.action_penalty_epsilon = action_penalty_epsilon
+        self.kl_mean_epsilon = kl_mean_epsilon
+        self.kl_std_epsilon = kl_std_epsilon
+        self.dual_lr = dual_lr
+        self.influence_tau = influence_tau
+        self.influence_iters = influence_iters
+        self.safety = safety
+        self.cost_limit = cost_limit
+        self.cost_horizon = cost_horizon
+        self.reward_risks = reward_risks
+        self.cost_risk = cost_risk
+        self.weighting = weighting
+        self.fixed_weights = fixed_weights
+        self.use_vector_reward = use_vector_reward
+        self.robust = robust
+        self.lagrangian_lr = lagrangian_lr
+        self.ep_cost_buffer: deque | None = None
+        self._ep_cost_running: np.ndarray | None = None
+        # Resolved at construction when an env is given; restored from the zip on load
+        self.component_risks: list[str] | None = None
+        self.component_names: list[str] | None = None
+        self._check_arguments()
+        if self.env is not None:
+            self._check_action_space()
+            self.component_risks, self.component_names = self._resolve_components()
+        if _init_setup_model:
+            self._setup_model()
+
+    def _check_arguments(self) -> None:
+        def positive_int(name: str, value: Any, minimum: int = 1) -> None:
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+                raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+
+        def positive(name: str, value: Any, allow_zero: bool = False) -> None:
+            ok = isinstance(value, int | float) and not isinstance(value, bool) and np.isfinite(value)
+            if not ok or value < 0 or (value == 0 and not allow_zero):
+                bound = ">= 0" if allow_zero else "> 0"
+                raise ValueError(f"{name} must be a finite number {bound}, got {value!r}")
+
+        positive_int("n_critics", self.n_critics)
+        positive_int("n_perturbations", self.n_perturbations)
+        positive_int("n_action_samples", self.n_action_samples)
+        positive_int("influence_iters", self.influence_iters)
+        positive_int("cost_horizon", self.cost_horizon)
+        for name in ("kl_epsilon", "action_penalty_epsilon", "kl_mean_epsilon", "kl_std_epsilon"):
+            positive(name, getattr(self, name))
+        for name in ("dual_lr", "influence_tau", "lagrangian_lr"):
+            positive(name, getattr(self, name))
+        positive("cost_limit", self.cost_limit, allow_zero=True)
+        if not isinstance(self.perturbation_epsilon, th.Tensor):
+            positive("perturbation_epsilon", self.perturbation_epsilon, allow_zero=True)
+        if self.safety not in SAFETY_MODES:
+            raise ValueError(f"safety must be one of {SAFETY_MODES}, got {self.safety!r}")
+        if self.weighting not in WEIGHTINGS:
+            raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {self.weighting!r}")
+        if self.fixed_weights is not None and self.weighting != "fixed":
+            raise ValueError(
+                f"fixed_weights={self.fixed_weights!r} needs weighting='fixed', got {self.weighting!r}"
+            )
+        parse_risk(self.cost_risk)
+        # The budget conversion validates cost_limit, cost_horizon and gamma
+        discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
+
+    def _check_action_space(self) -> None:
+        space = self.action_space
+        if not isinstance(space, spaces.Box):
+            raise ValueError(f"MPAC supports only Box (continuous) action spaces, got {space}")
+        if not (np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high))):
+            raise ValueError(f"MPAC needs finite action bounds, got low={space.low} high={space.high}")
+
+    def _env_attr(self, name: str) -> Any:
+        try:
+            return self.env.get_attr(name, indices=[0])[0]  # type: ignore[union-attr]
+        except AttributeError:
+            return None
+
+    def _resolve_components(self) -> tuple[list[str], list[str]]:
+        """One risk spec and one name per reward component (see ``reward_risks``)."""
+        risks = self.reward_risks
+        if not self.use_vector_reward:
+            names = ["reward"]
+            env_m = 1
+            if risks is None:
+                risks = ["expectation"]
+        else:
+            env_risks, env_names = self._env_attr("reward_risks"), self._env_attr("reward_names")
+            known = env_risks if env_risks is not None else env_names
+            env_m = len(known) if known is not None else None
+            if risks is None:
+                risks = list(env_risks) if env_risks is not None else ["expectation"] * (env_m or 1)
+            names = list(env_names) if env_names is not None else None
+        if isinstance(risks, str):
+            risks = [risks] * (env_m or 1)
+        if isinstance(risks, tuple | list):
+            risks = list(risks)
+        else:
+            raise ValueError(
+                f"reward_risks must be None, a risk spec string or a list of specs, got {risks!r}"
+            )
+        if len(risks) == 0:
+            raise ValueError("reward_risks must not be empty: give one risk spec per reward component")
+        if env_m is not None and len(risks) != env_m:
+            what = "the scalar reward (use_vector_reward=False)" if not self.use_vector_reward else "the env"
+            raise ValueError(
+                f"reward_risks has {len(risks)} entries ({risks!r}) but {what} has {env_m} reward components"
+            )
+        for spec in risks:
+            parse_risk(spec)
+        if names is None or len(names) != len(risks):
+            names = ["reward"] if len(risks) == 1 else [f"r{i}" for i in range(len(risks))]
+        return [str(spec) for spec in risks], [str(name) for name in names]
+
+    def _setup_model(self) -> None:
+        if self.component_risks is None:
+            # Only possible when the model was created without an env and without a saved state
+            raise ValueError("MPAC needs an env (or a saved model) to know its reward components")
+        m = len(self.component_risks)
+        buffer_class = self.replay_buffer_class
+        if buffer_class is None or not issubclass(buffer_class, MultiObjectiveReplayBuffer):
+            raise ValueError(
+                f"MPAC needs a MultiObjectiveReplayBuffer (subclass), got {self.replay_buffer_class!r}"
+            )
+        given_dim = self.replay_buffer_kwargs.get("reward_dim", m)
+        if given_dim != m:
+            raise ValueError(
+                f"replay_buffer_kwargs reward_dim={given_dim} but {m} reward components are configured"
+            )
+        self.replay_buffer_kwargs.update(reward_dim=m, use_vector_reward=self.use_vector_reward)
+        self.policy_kwargs.update(n_heads=m + 1, n_critics=self.n_critics)
+        super()._setup_model()
+        self._create_aliases()
+
+        device, action_dim = self.device, int(np.prod(self.action_space.shape))
+        # E-step temperatures (solved in closed form every update, warm-started) as device tensors
+        self.temperature = th.ones((), device=device)
+        self.temperature_penalty = th.ones((), device=device)
+        # M-step KL duals per action dimension, in softplus space (init as in Acme's MPO)
+        self.raw_dual_kl_mean = th.full((action_dim,), inverse_softplus(1.0), device=device)
+        self.raw_dual_kl_std = th.full((action_dim,), inverse_softplus(10.0), device=device)
+        self.raw_dual_kl_mean.requires_grad_(True)
+        self.raw_dual_kl_std.requires_grad_(True)
+        self.dual_optimizer = th.optim.Adam([self.raw_dual_kl_mean, self.raw_dual_kl_std], lr=self.dual_lr)
+        # Lagrange multiplier lambda = softplus(raw), used when safety == "lagrangian"
+        self.raw_lagrange_multiplier = th.zeros((), device=device, requires_grad=True)
+        self.lagrange_optimizer = th.optim.Adam([self.raw_lagrange_multiplier], lr=self.lagrangian_lr)
+
+        # Constants of the update, on the device
+        n_samples = self.n_perturbations if self.robust else 1
+        specs = [*self.component_risks, self.cost_risk]
+        self._risk_weights = risk_weights(specs, n_samples, device=device)
+        self._higher_is_worse = th.tensor([False] * m + [True], device=device)
+        if self.robust:
+            check_epsilon(self.perturbation_epsilon, self.observation_space.shape[0])
+        self._fixed_phi = None
+        if self.weighting == "fixed":
+            weights = self.fixed_weights if self.fixed_weights is not None else [1.0] * m
+            self._fixed_phi = fixed_weights(weights, m, device=device)
+        self.cost_budget = discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
+        self._stat_names = self._make_stat_names()
+
+    def _create_aliases(self) -> None:
+        self.actor = self.policy.actor
+        self.actor_target = self.policy.actor_target
+        self.critic = self.policy.critic
+        self.critic_target = self.policy.critic_target
+
+    def _make_stat_names(self) -> list[str]:
+        assert self.component_names is not None
+        names = ["critic_loss", *[f"critic_loss_{name}" for name in self.component_names], "critic_loss_cost"]
+        names += ["actor_loss", "temperature", "temperature_penalty", "dual_kl_mean", "dual_kl_std"]
+        names += ["kl_mean", "kl_std", "cost_estimate"]
+        if self.safety == "crpo":
+            names.append("cost_mode_fraction")
+        elif self.safety == "lagrangian":
+            names.append("lagrange_multiplier")
+        names += [f"phi_{name}" for name in self.component_names]
+        return names
+
+    def _twin_reduce(self, q: th.Tensor) -> th.Tensor:
+        """``(H, n_critics, ...)`` -> ``(H, ...)``: twin min for the reward heads, twin max for the cost."""
+        return th.cat([q[:-1].amin(dim=1), q[-1:].amax(dim=1)], dim=0)
+
+    def train(self, gradient_steps: int, batch_size: int = 64) -> None:
+        self.policy.set_training_mode(True)
+        self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
+        total = None
+        for _ in range(gradient_steps):
+            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            stats = self._update(data)
+            total = stats if total is None else total + stats
+        self._n_updates += gradient_steps
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/cost_budget", self.cost_budget)
+        if total is not None:
+            # The only host synchronisation of train(): one copy of all the statistics
+            for name, value in zip(self._stat_names, (total / gradient_steps).tolist(), strict=True):
+                self.logger.record(f"train/{name}", value)
+
+    def _update(self, data: MultiObjectiveReplayBufferSamples) -> th.Tensor:
+        """One gradient update (Algorithm 1, lines 3-8); returns its statistics as one tensor."""
+        obs = self.policy.obs_features(data.observations)
+        next_obs = self.policy.obs_features(data.next_observations)
+        critic_losses = self._critic_step(obs, data, next_obs)
+        phi = self._component_weights(obs)
+        policy_stats = self._policy_step(obs, phi)
+        polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+        polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
+        return th.cat([critic_losses.sum().view(1), critic_losses.detach(), policy_stats, phi.mean(dim=1)])
+
+    def _critic_step(
+        self, obs: th.Tensor, data: MultiObjectiveReplayBufferSamples, next_obs: th.Tensor
+    ) -> th.Tensor:
+        """Risk-aware TD targets (Eq. 7, 8, 29) for all heads and one critic step; per-head losses (H,)."""
+        batch = obs.shape[0]
+        with th.no_grad():
+            if self.robust:
+                n, eps = self.n_perturbations, self.perturbation_epsilon
+                next_states = perturb_next_states(obs, next_obs, n, eps)  # (n, B, d)
+            else:
+                next_states = next_obs.unsqueeze(0)
+            n_samples = next_states.shape[0]
+            flat = next_states.reshape(n_samples * batch, -1)
+            q_next = self.critic_target.heads(flat, self.actor_target.sample(flat))  # (H, n_critics, n * B)
+            q_next = self._twin_reduce(q_next).view(-1, n_samples, batch)  # (H, n, B)
+            rho = risk_aggregate(q_next, self._risk_weights, self._higher_is_worse)  # (H, B)
+            rewards = th.cat([data.vector_rewards, data.costs], dim=1).T  # (H, B)
+            targets = rewards + self.gamma * (1.0 - data.dones.T) * rho
+        q = self.critic.heads(obs, data.actions)  # (H, n_critics, B)
+        head_losses = 0.5 * (q - targets.unsqueeze(1)).pow(2).mean(dim=2).sum(dim=1)
+        self.critic.optimizer.zero_grad(set_to_none=True)
+        head_losses.sum().backward()
+        self.critic.optimizer.step()
+        return head_losses.detach()
+
+    def _component_weights(self, obs: th.Tensor) -> th.Tensor:
+        """phi(s) of shape (m, B): influence weights (Eq. 9-10) or the fixed weights."""
+        m, batch = self._risk_weights.shape[0] - 1, obs.shape[0]
+        if self._fixed_phi is not None:
+            return self._fixed_phi.unsqueeze(1).expand(m, batch)
+        if m == 1:
+            return th.ones(1, batch, device=obs.device)
+        n_c = self.n_critics
+        with th.no_grad():
+            mean = self.actor(obs)[0]
+
+        def reward_heads(states: th.Tensor, actions: th.Tensor) -> th.Tensor:
+            # actions (m, B, A): head i (both twins) reads only actions[i]
+            rows = actions.shape[1:]
+            per_member = actions.unsqueeze(1).expand(m, n_c, *rows).reshape(m * n_c, *rows)
+            return self.critic(states, per_member, n_members=m * n_c).view(m, n_c, -1).amin(dim=1)
+
+        grads = per_head_action_grads(reward_heads, obs, mean, m)
+        return influence_weights(grads, self.influence_tau, self.influence_iters)
+
+    def _policy_step(self, obs: th.Tensor, phi: th.Tensor) -> th.Tensor:
+        """E-step on the composite (or safe) objective and the M-step with KL duals (App. D.4)."""
+        batch, n_actions = obs.shape[0], self.n_action_samples
+        with th.no_grad():
+            mean_t, std_t = self.actor_target(obs)
+            actions = mean_t + std_t * th.randn((n_actions, *mean_t.shape), device=obs.device)  # (N, B, A)
+            q = self.critic_target.heads(obs, actions.reshape(n_actions * batch, -1))
+            q = self._twin_reduce(q).view(-1, n_actions, batch)  # (H, N, B)
+            q_reward, q_cost = composite_q(q[:-1], phi), q[-1]  # Eq. 11; (N, B) each
+            cost_estimate = q_cost.mean()
+            safety_stat = []
+            if self.safety == "crpo":
+                use_cost = crpo_use_cost(cost_estimate, self.cost_budget)
+                objective = safe_objective(q_reward, q_cost, use_cost)
+                safety_stat = [use_cost.float()]
+            elif self.safety == "lagrangian":
+                multiplier = multiplier_value(self.raw_lagrange_multiplier).detach()
+                objective = lagrangian_objective(q_reward, q_cost, multiplier)
+                safety_stat = [multiplier]
+            else:
+                objective = q_reward
+            self.temperature.copy_(solve_temperature(objective, self.kl_epsilon, self.temperature))
+            weights = e_step_weights(objective, self.temperature)
+            penalty = action_penalty(actions, -1.0, 1.0)  # the actor works in the normalized box
+            self.temperature_penalty.copy_(
+                solve_temperature(penalty, self.action_penalty_epsilon, self.temperature_penalty)
+            )
+            weights_penalty = e_step_weights(penalty, self.temperature_penalty)
+
+        mean, std = self.actor(obs)
+        # Both E-steps' weights in one decoupled weighted-likelihood fit (App. D.4)
+        nll = mstep_nll(actions, weights + weights_penalty, mean, std, mean_t, std_t)
+        kl_mean, kl_std = decoupled_kl(mean_t, std_t, mean, std)  # (B, A), per-dimension constraints
+        actor_loss = nll + kl_penalty(self.raw_dual_kl_mean, kl_mean)
+        actor_loss = actor_loss + kl_penalty(self.raw_dual_kl_std, kl_std)
+        dual_loss = kl_dual_loss(self.raw_dual_kl_mean, kl_mean, self.kl_mean_epsilon) + kl_dual_loss(
+            self.raw_dual_kl_std, kl_std, self.kl_std_epsilon
+        )
+        self.actor.optimizer.zero_grad(set_to_none=True)
+        self.dual_optimizer.zero_grad(set_to_none=True)
+        (actor_loss + dual_loss).backward()
+        self.actor.optimizer.step()
+        self.dual_optimizer.step()
+        if self.safety == "lagrangian":
+            self.lagrange_optimizer.zero_grad(set_to_none=True)
+            multiplier_loss(self.raw_lagrange_multiplier, cost_estimate, self.cost_budget).backward()
+            self.lagrange_optimizer.step()
+        scalars = [
+            actor_loss.detach(),
+            self.temperature,
+            self.temperature_penalty,
+            dual_value(self.raw_dual_kl_mean).detach().mean(),
+            dual_value(self.raw_dual_kl_std).detach().mean(),
+            kl_mean.detach().mean(),
+            kl_std.detach().mean(),
+            cost_estimate,
+            *safety_stat,
+        ]
+        return th.stack(scalars)
+
+    def learn(
+        self: SelfMPAC,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str = "MPAC",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfMPAC:
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
+
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        reset_num_timesteps: bool = True,
+        tb_log_name: str = "run",
+        progress_bar: bool = False,
+    ) -> tuple[int, Any]:
+        result = super()._setup_learn(
+            total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
+        )
+        if self.ep_cost_buffer is None or reset_num_timesteps:
+            self.ep_cost_buffer = deque(maxlen=self._stats_window_size)
+        if self._ep_cost_running is None or reset_num_timesteps or len(self._ep_cost_running) != self.n_envs:
+            self._ep_cost_running = np.zeros(self.n_envs)
+        return result
+
+    def _update_info_buffer(self, infos: list[dict[str, Any]], dones: np.ndarray | None = None) -> None:
+        """SB3's episode statistics plus the per-episode cost sum from ``info["cost"]``."""
+        super()._update_info_buffer(infos, dones)
+        if self._ep_cost_running is None or self.ep_cost_buffer is None:
+            return
+        for index, info in enumerate(infos):
+            self._ep_cost_running[index] += float(info.get("cost", 0.0))
+            if dones is not None and dones[index]:
+                self.ep_cost_buffer.append(self._ep_cost_running[index])
+                self._ep_cost_running[index] = 0.0
+
+    def dump_logs(self) -> None:
+        if self.ep_cost_buffer:
+            self.logger.record("rollout/ep_cost_mean", safe_mean(list(self.ep_cost_buffer)))
+        super().dump_logs()
+
+    def _excluded_save_params(self) -> list[str]:
+        return [
+            *super()._excluded_save_params(),
+            "actor",
+            "critic",
+            "actor_target",
+            "critic_target",
+            "ep_cost_buffer",
+            "_ep_cost_running",
+            "_risk_weights",
+            "_higher_is_worse",
+            "_fixed_phi",
+            "_stat_names",
+        ]
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        state_dicts = [
+            "policy",
+            "actor.optimizer",
+            "critic.optimizer",
+            "dual_optimizer",
+            "lagrange_optimizer",
+        ]
+        variables = [
+            "temperature",
+            "temperature_penalty",
+            "raw_dual_kl_mean",
+            "raw_dual_kl_std",
+            "raw_lagrange_multiplier",
+        ]
+        return state_dicts, variables
+
+

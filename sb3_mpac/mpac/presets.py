@@ -1,0 +1,150 @@
+"""The paper's baselines (Section 6, Table 1) as MPAC with other defaults: no copied training loop.
+
+Each class only changes default arguments of :class:`~sb3_mpac.mpac.mpac.MPAC`, so ``MPO.load``
+returns an ``MPO`` and a saved zip records which baseline it is. Every default can still be
+overridden by keyword.
+
+- :class:`MPO`: scalar reward, expectation, no perturbations, unconstrained.
+- :class:`CRPO`: MPO plus the CRPO switch on the cost critic.
+- :class:`VDSafe`: vector reward with fixed (equal by default) weights, CRPO, no perturbations.
+- :class:`RAMU`: scalar reward, Wang_0.75 over perturbed next states for reward and cost, CRPO
+  (Queeney & Benosman 2023; facts section 4).
+- Domain Randomization is MPO trained on envs whose parameter is drawn uniformly at every reset::
+
+      from sb3_mpac import MPO
+      from sb3_mpac.envs import make_dr_env
+      model = MPO("MlpPolicy", make_dr_env("CartpoleSwingup-RWRL"))
+"""
+
+from typing import Any
+
+from sb3_mpac.mpac.mpac import MPAC
+
+
+class MPO(MPAC):
+    """
+    MPO (Abdolmaleki et al. 2018): MPAC with ``use_vector_reward=False``, ``robust=False``,
+    ``safety=None`` and ``reward_risks="expectation"``. All other arguments as in :class:`MPAC`.
+
+    :param policy: The policy model to use (``"MlpPolicy"``)
+    :param env: The environment to learn from
+    :param use_vector_reward: Default False (the scalar reward is the single component)
+    :param robust: Default False (plain TD target with the real next state)
+    :param safety: Default None (unconstrained)
+    :param reward_risks: Default ``"expectation"``
+    :param kwargs: Any other :class:`MPAC` argument
+    """
+
+    def __init__(
+        self,
+        policy: Any,
+        env: Any,
+        *args: Any,
+        use_vector_reward: bool = False,
+        robust: bool = False,
+        safety: str | None = None,
+        reward_risks: str | list[str] | None = "expectation",
+        **kwargs: Any,
+    ):
+        super().__init__(
+            policy,
+            env,
+            *args,
+            use_vector_reward=use_vector_reward,
+            robust=robust,
+            safety=safety,
+            reward_risks=reward_risks,
+            **kwargs,
+        )
+
+
+class CRPO(MPO):
+    """
+    CRPO (Xu et al. 2021) on MPO: :class:`MPO` with ``safety="crpo"``.
+
+    :param policy: The policy model to use (``"MlpPolicy"``)
+    :param env: The environment to learn from
+    :param safety: Default ``"crpo"``
+    :param kwargs: Any other :class:`MPAC` argument
+    """
+
+    def __init__(self, policy: Any, env: Any, *args: Any, safety: str | None = "crpo", **kwargs: Any):
+        super().__init__(policy, env, *args, safety=safety, **kwargs)
+
+
+class VDSafe(MPAC):
+    """
+    VD-Safe: value decomposition with fixed weights plus CRPO: MPAC with ``weighting="fixed"``
+    (equal weights unless ``fixed_weights`` is given), ``robust=False`` and
+    ``reward_risks="expectation"``.
+
+    :param policy: The policy model to use (``"MlpPolicy"``)
+    :param env: The environment to learn from
+    :param weighting: Default ``"fixed"``
+    :param robust: Default False
+    :param reward_risks: Default ``"expectation"`` for every component
+    :param safety: Default ``"crpo"``
+    :param kwargs: Any other :class:`MPAC` argument
+    """
+
+    def __init__(
+        self,
+        policy: Any,
+        env: Any,
+        *args: Any,
+        weighting: str = "fixed",
+        robust: bool = False,
+        reward_risks: str | list[str] | None = "expectation",
+        safety: str | None = "crpo",
+        **kwargs: Any,
+    ):
+        super().__init__(
+            policy,
+            env,
+            *args,
+            weighting=weighting,
+            robust=robust,
+            reward_risks=reward_risks,
+            safety=safety,
+            **kwargs,
+        )
+
+
+class RAMU(MPAC):
+    """
+    RAMU (Queeney & Benosman 2023): MPAC with ``use_vector_reward=False``, ``robust=True``,
+    ``reward_risks="wang_0.75"``, ``cost_risk="wang_0.75"`` and ``safety="crpo"``.
+
+    :param policy: The policy model to use (``"MlpPolicy"``)
+    :param env: The environment to learn from
+    :param use_vector_reward: Default False
+    :param robust: Default True
+    :param reward_risks: Default ``"wang_0.75"``
+    :param cost_risk: Default ``"wang_0.75"`` (the highest costs rank worst)
+    :param safety: Default ``"crpo"``
+    :param kwargs: Any other :class:`MPAC` argument
+    """
+
+    def __init__(
+        self,
+        policy: Any,
+        env: Any,
+        *args: Any,
+        use_vector_reward: bool = False,
+        robust: bool = True,
+        reward_risks: str | list[str] | None = "wang_0.75",
+        cost_risk: str = "wang_0.75",
+        safety: str | None = "crpo",
+        **kwargs: Any,
+    ):
+        super().__init__(
+            policy,
+            env,
+            *args,
+            use_vector_reward=use_vector_reward,
+            robust=robust,
+            reward_risks=reward_risks,
+            cost_risk=cost_risk,
+            safety=safety,
+            **kwargs,
+        )

@@ -1,0 +1,183 @@
+"""MPAC end to end on the toy env: it trains, logs, is deterministic, and rejects bad input."""
+
+import gymnasium as gym
+import numpy as np
+import pandas as pd
+import pytest
+import torch as th
+from stable_baselines3.common.logger import configure
+
+from sb3_mpac.envs.toy import SafePointMassEnv
+from sb3_mpac.mpac import MPAC
+
+TINY = dict(
+    learning_starts=50,
+    train_freq=25,
+    batch_size=32,
+    buffer_size=2_000,
+    n_action_samples=4,
+    n_perturbations=3,
+    policy_kwargs=dict(net_arch=[16, 16]),
+)
+
+
+def tiny(env=None, **kwargs):
+    return MPAC("MlpPolicy", env if env is not None else SafePointMassEnv(), **{**TINY, "seed": 0, **kwargs})
+
+
+def params(model):
+    return th.cat([p.detach().flatten() for p in model.policy.state_dict().values()])
+
+
+def test_learns_and_logs_every_quantity(tmp_path):
+    model = tiny()
+    assert model.component_risks == ["cvar_0.5", "expectation"]  # the env's reward_risks
+    assert model.critic.n_heads == 3 and model.critic.n_critics == 2
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    before = params(model)
+    model.learn(300, log_interval=1)
+    after = params(model)
+    assert th.all(th.isfinite(after)) and not th.allclose(before, after)
+    assert model._n_updates == 250
+    log = pd.read_csv(tmp_path / "progress.csv")
+    expected = [
+        "rollout/ep_rew_mean",
+        "rollout/ep_cost_mean",
+        "train/critic_loss",
+        "train/critic_loss_goal",
+        "train/critic_loss_effort",
+        "train/critic_loss_cost",
+        "train/actor_loss",
+        "train/temperature",
+        "train/temperature_penalty",
+        "train/dual_kl_mean",
+        "train/dual_kl_std",
+        "train/kl_mean",
+        "train/kl_std",
+        "train/cost_estimate",
+        "train/cost_budget",
+        "train/cost_mode_fraction",
+        "train/phi_goal",
+        "train/phi_effort",
+        "train/n_updates",
+    ]
+    missing = [key for key in expected if key not in log.columns]
+    assert not missing
+    last = log.dropna(subset=["train/critic_loss"]).iloc[-1]
+    assert last["train/phi_goal"] + last["train/phi_effort"] == pytest.approx(1.0, abs=1e-5)
+    assert last["train/critic_loss"] == pytest.approx(
+        sum(last[f"train/critic_loss_{name}"] for name in ("goal", "effort", "cost")), rel=1e-4
+    )
+    assert last["train/temperature"] > 0 and last["train/cost_budget"] == pytest.approx(10.0)
+
+
+def test_episode_cost_is_the_sum_of_info_costs():
+    model = tiny(SafePointMassEnv(max_episode_steps=20, hazard_radius=10.0))  # always in the hazard
+    model.learn(60)
+    assert list(model.ep_cost_buffer) == [20.0, 20.0, 20.0]
+
+
+def test_same_seed_same_parameters():
+    # Seeding happens at construction (SB3), so each model is built right before it learns
+    runs = {}
+    for name, seed in (("first", 3), ("second", 3), ("other", 4)):
+        runs[name] = params(tiny(seed=seed).learn(150))
+    assert th.equal(runs["first"], runs["second"])
+    assert not th.equal(runs["first"], runs["other"])
+
+
+@pytest.mark.parametrize("safety", ["crpo", "lagrangian"])
+def test_safety_reacts_to_a_violated_budget(safety):
+    # Cost 1 at every step and a zero budget: the constraint is violated throughout
+    env = SafePointMassEnv(max_episode_steps=50, hazard_radius=10.0)
+    model = tiny(env, safety=safety, cost_limit=0.0, tau=0.2)
+    model.learn(250)
+    model.train(gradient_steps=10, batch_size=32)
+    logged = model.logger.name_to_value
+    if safety == "crpo":
+        assert logged["train/cost_mode_fraction"] == 1.0
+        relaxed = tiny(SafePointMassEnv(max_episode_steps=50, hazard_radius=10.0), cost_limit=1000.0, tau=0.2)
+        relaxed.learn(250)
+        relaxed.train(gradient_steps=10, batch_size=32)
+        assert relaxed.logger.name_to_value["train/cost_mode_fraction"] == 0.0
+    else:
+        assert logged["train/lagrange_multiplier"] > np.log(2.0)  # softplus(0): it only rose
+
+
+def test_fixed_weights_and_scalar_reward():
+    model = tiny(weighting="fixed", fixed_weights=[3.0, 1.0])
+    model.learn(100)
+    phi = model._component_weights(th.zeros(5, 4))
+    assert th.allclose(phi, th.tensor([[0.75] * 5, [0.25] * 5]))
+    scalar = tiny(use_vector_reward=False)
+    assert scalar.component_risks == ["expectation"] and scalar.critic.n_heads == 2
+    scalar.learn(100)
+    buffer = scalar.replay_buffer
+    np.testing.assert_array_equal(buffer.vector_rewards[:100, 0, 0], buffer.rewards[:100, 0])
+
+
+def test_reward_risks_forms():
+    assert tiny(reward_risks="wang_0.75").component_risks == ["wang_0.75", "wang_0.75"]
+    assert tiny(reward_risks=["cvar_0.2", "power_0.5"]).component_risks == ["cvar_0.2", "power_0.5"]
+
+
+def test_env_without_cost_warns_once_and_trains():
+    with pytest.warns(UserWarning, match="constraint is inactive") as record:
+        model = MPAC("MlpPolicy", "Pendulum-v1", **{**TINY, "seed": 0})
+        model.learn(120)
+    assert sum("inactive" in str(w.message) for w in record) == 1
+    assert model.component_names == ["reward"]
+
+
+class NaNReward(gym.Wrapper):
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, float("nan"), terminated, truncated, info
+
+
+class NoRisksVectorReward(gym.Wrapper):
+    """Gives 2-component vector rewards without exposing reward_risks / reward_names."""
+
+    def __getattr__(self, name):
+        if name in ("reward_risks", "reward_names"):
+            raise AttributeError(name)
+        return super().__getattr__(name)
+
+    def get_wrapper_attr(self, name):
+        if name in ("reward_risks", "reward_names"):
+            raise AttributeError(name)
+        return super().get_wrapper_attr(name)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(reward_risks=["cvar_0.5", "cvar_0.3", "cvar_0.1"]), "3 entries .* 2 reward components"),
+        (dict(reward_risks="cvar_2"), "cvar_2"),
+        (dict(reward_risks="gaussian_1"), "gaussian_1"),
+        (dict(cost_risk="wang_x"), "wang_x"),
+        (dict(cost_limit=-1.0), "cost_limit"),
+        (dict(safety="ppo"), "safety"),
+        (dict(weighting="learned"), "weighting"),
+        (dict(weighting="fixed", fixed_weights=[1.0]), "Fixed weights"),
+        (dict(weighting="fixed", fixed_weights=[-1.0, 2.0]), "Fixed weights"),
+        (dict(n_perturbations=0), "n_perturbations"),
+        (dict(use_vector_reward=False, reward_risks=["cvar_0.5", "cvar_0.3"]), "2 entries"),
+    ],
+)
+def test_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        tiny(**kwargs)
+
+
+def test_non_box_action_space():
+    with pytest.raises(ValueError, match="Box"):
+        MPAC("MlpPolicy", "CartPole-v1")
+
+
+def test_nan_reward_and_vector_length_mismatch_raise_during_learn():
+    with pytest.raises(ValueError, match="Non-finite reward"):
+        tiny(NaNReward(SafePointMassEnv())).learn(10)
+    model = tiny(NoRisksVectorReward(SafePointMassEnv()), reward_risks=["cvar_0.5", "cvar_0.3", "cvar_0.1"])
+    with pytest.raises(ValueError, match="length 2 but 3 risk measures"):
+        model.learn(10)
