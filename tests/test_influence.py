@@ -150,3 +150,12 @@ def test_bad_inputs():
         per_head_action_grads(lambda o, a: a.sum((0, 2)), th.ones(4, 1), th.ones(4, 2), 3)
     with pytest.raises(ValueError, match=r"\(B, A\)"):
         per_head_action_grads(lambda o, a: a.sum(-1), th.ones(4, 1), th.ones(4), 3)
+
+
+def test_reads_no_values_back_to_host():
+    # On the meta device any .item() / bool() (a host-device sync on CUDA) raises.
+    meta = th.device("meta")
+    grads = th.empty(3, 8, 2, device=meta)
+    phi = influence_weights(grads, tau=0.1, n_iter=3)
+    assert phi.shape == (3, 8) and influence_scores(grads, phi).shape == (3, 8)
+    assert composite_q(th.empty(3, 20, 8, device=meta), phi).shape == (20, 8)

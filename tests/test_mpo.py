@@ -209,3 +209,22 @@ def test_inverse_softplus():
 def test_bad_inputs(call, fragment):
     with pytest.raises(ValueError, match=fragment):
         call(_random_q(11, n=4, b=3))
+
+
+def test_hot_path_reads_no_values_back_to_host():
+    # On the meta device any .item() / bool() / tensor indexing (a host-device sync on CUDA) raises.
+    meta = th.device("meta")
+
+    def e(*shape):
+        return th.empty(*shape, device=meta)
+
+    q = e(20, 8)
+    assert solve_temperature(q, 0.1, e(())).shape == ()
+    assert solve_temperature(q, 0.1, 1.0).shape == ()
+    assert temperature_dual(q, e(()), 0.1).shape == ()
+    assert e_step_weights(q, e(())).shape == (20, 8)
+    assert action_penalty(e(20, 8, 2), e(2), e(2)).shape == (20, 8)
+    assert action_penalty(e(20, 8, 2), -1.0, 1.0).shape == (20, 8)
+    kl_mean, kl_std = decoupled_kl(e(8, 2), e(8, 2), e(8, 2), e(8, 2))
+    assert mstep_nll(e(20, 8, 2), q, e(8, 2), e(8, 2), e(8, 2), e(8, 2)).shape == ()
+    assert kl_dual_loss(e(2), kl_mean, 0.01).shape == () and kl_penalty(e(()), kl_std).shape == ()

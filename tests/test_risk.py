@@ -201,3 +201,11 @@ def test_risk_aggregate_bad_shapes():
     with pytest.raises(ValueError, match="shape"):
         risk_aggregate(th.zeros(5), th.zeros(5))
     assert math.isclose(float(risk_aggregate(th.ones(1, 1, 1), th.ones(1, 1))), 1.0)
+
+
+def test_risk_aggregate_reads_no_values_back_to_host():
+    # On the meta device any .item() / bool() (a host-device sync on CUDA) raises.
+    meta = th.device("meta")
+    out = risk_aggregate(th.empty(4, 5, 8, device=meta), th.empty(4, 5, device=meta),
+                         th.empty(4, dtype=th.bool, device=meta))
+    assert out.shape == (4, 8) and out.device == meta

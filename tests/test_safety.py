@@ -95,3 +95,13 @@ def test_multiplier_loss_gradient_sign_and_value():
     th.testing.assert_close(grad, -th.sigmoid(th.tensor(0.3)) * 2.0)
     with pytest.raises(ValueError, match="budget"):
         multiplier_loss(raw, 1.0, "10")
+
+
+def test_reads_no_values_back_to_host():
+    # On the meta device any .item() / bool() (a host-device sync on CUDA) raises.
+    meta = th.device("meta")
+    q = th.empty(20, 8, device=meta)
+    use_cost = crpo_use_cost(th.empty((), device=meta), 10.0)
+    assert use_cost.dtype == th.bool and safe_objective(q, q, use_cost).shape == (20, 8)
+    assert lagrangian_objective(q, q, th.empty((), device=meta)).shape == (20, 8)
+    assert multiplier_loss(th.empty((), device=meta), th.empty((), device=meta), 10.0).shape == ()

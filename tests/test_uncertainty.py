@@ -84,3 +84,13 @@ def test_bad_epsilon(eps, err, fragment):
 def test_bad_shapes():
     with pytest.raises(ValueError, match="same shape"):
         perturb_next_states(th.zeros(2, 3), th.zeros(2, 4), 5, 0.1)
+
+
+def test_reads_no_values_back_to_host():
+    # On the meta device any .item() / bool() (a host-device sync on CUDA) raises.
+    meta = th.device("meta")
+    obs = th.empty(8, 3, device=meta)
+    assert perturb_next_states(obs, obs, 5, 0.1).shape == (5, 8, 3)
+    assert perturb_next_states(obs, obs, 5, th.empty(3, device=meta)).shape == (5, 8, 3)
+    with pytest.raises(ValueError, match=r"\(3,\)"):
+        perturb_next_states(obs, obs, 5, th.empty(2, device=meta))

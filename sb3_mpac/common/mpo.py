@@ -99,10 +99,12 @@ def _bracket(q: th.Tensor, grid: th.Tensor, epsilon: float) -> tuple[th.Tensor, 
     """Bracket the root of ``g = eps - mean KL`` on an increasing log-eta grid: (t_lo, t_hi, g_lo, g_hi)."""
     g = epsilon - _kl_stats(q, grid, with_var=False)[0]
     # g increases along the grid: the root lies between the last g < 0 and the first g >= 0.
-    count = (g < 0).sum()
-    i_hi = count.clamp(max=grid.shape[0] - 1)
-    i_lo = (count - 1).clamp(min=0)
-    return grid[i_lo], grid[i_hi], g[i_lo], g[i_hi]
+    # (Indices stay tensors and go through gather: grid[tensor_index] would call .item(), a device sync.)
+    count = (g < 0).sum().reshape(1)
+    index = th.cat([(count - 1).clamp(min=0), count.clamp(max=grid.shape[0] - 1)])
+    t_lo, t_hi = grid.gather(0, index).unbind()
+    g_lo, g_hi = g.gather(0, index).unbind()
+    return t_lo, t_hi, g_lo, g_hi
 
 
 def solve_temperature(
@@ -208,19 +210,19 @@ def action_penalty(
     """
     bounds = []
     for name, bound in (("low", low), ("high", high)):
-        if isinstance(bound, th.Tensor):
-            bound = bound.to(device=actions.device, dtype=actions.dtype)
-        else:
-            bound = np.asarray(bound, dtype=np.float64)
-            bound = th.as_tensor(bound, dtype=actions.dtype, device=actions.device)
+        if not isinstance(bound, th.Tensor):
+            bound = th.as_tensor(np.asarray(bound, dtype=np.float64))
         if bound.dim() > 1 or (bound.dim() == 1 and bound.shape[0] != actions.shape[-1]):
             raise ValueError(
                 f"{name} must be a float or have shape ({actions.shape[-1]},), got {tuple(bound.shape)}"
             )
         bounds.append(bound)
     low_t, high_t = bounds
-    if low_t.device.type == "cpu" and not bool(th.all(low_t <= high_t)):
+    # Values are checked where they are on the host (accelerator tensors: check once at set-up).
+    if low_t.device.type == "cpu" and high_t.device.type == "cpu" and not bool(th.all(low_t <= high_t)):
         raise ValueError(f"Action bounds must satisfy low <= high, got low={low!r}, high={high!r}")
+    low_t = low_t.to(device=actions.device, dtype=actions.dtype)
+    high_t = high_t.to(device=actions.device, dtype=actions.dtype)
     return -th.linalg.vector_norm(actions - th.clamp(actions, low_t, high_t), dim=-1)
 
 
