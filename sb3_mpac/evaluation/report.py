@@ -1,0 +1,698 @@
+"""The paper's report from perturbed-evaluation CSVs (Section 6, Table 1, Figures 1-5).
+
+Statistics follow Agarwal et al. (2021) through ``rliable``:
+
+- A *cell* is one (method, env, training seed, perturbation value): the mean over its
+  deterministic episodes of the return and the cost, and the fraction of its episodes with
+  ``cost <= budget``.
+- Normalization (Table 1): each cell's return and cost are divided by the reference
+  method's (MPO's) mean over seeds on the *same env and perturbation value*. A missing
+  reference raises ``ValueError``; a reference mean of 0 leaves that value's normalized
+  score undefined, and those cells are left out and listed in the report.
+- Aggregation over envs: envs are the tasks (strata), the seed x perturbation cells of an
+  env are its runs. Reward and cost use the interquartile mean (``rliable.metrics.aggregate_iqm``),
+  the safety rate the mean over the same pooled cells (the % of episodes when every cell has
+  the same number of episodes), each with a 95% stratified-bootstrap confidence interval
+  (``rliable.library.get_interval_estimates``; the runs of each env are resampled
+  independently, so envs may hold different numbers of cells).
+- Ranks (Figures 2 and 5): within each (env, value) seen by every method, methods are ranked
+  by their mean return over seeds (1 = highest) and by their mean cost (1 = lowest).
+- Dynamic vs fixed weights (Figure 3): a method labelled ``<name>_fixed`` (evaluate with
+  ``--label mpac_fixed`` a run trained with ``-params weighting:"'fixed'"``) is paired with
+  ``<name>``; without such a pair, ``mpac`` is paired with ``vdsafe`` (the paper's
+  fixed-weight value decomposition, which also lacks MPAC's robust critics).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from sb3_mpac.evaluation.perturbed import BASE_COLUMNS, DEFAULT_COST_LIMIT, KEY_COLUMNS, list_result_files
+
+#: the paper's Table 1 order and names; other labels follow, sorted, under their own name
+METHOD_ORDER: tuple[str, ...] = ("mpo", "crpo", "dr", "vdsafe", "ramu", "mpac")
+DISPLAY_NAMES: dict[str, str] = {
+    "mpo": "MPO",
+    "crpo": "CRPO",
+    "dr": "Domain Rand",
+    "vdsafe": "VD-Safe",
+    "ramu": "RAMU",
+    "mpac": "MPAC",
+    "mpac_fixed": "MPAC (fixed weights)",
+}
+FIGURES: dict[str, str] = {
+    "fig1": "fig1_iqm.png",
+    "fig2": "fig2_rank_distribution.png",
+    "fig3": "fig3_dynamic_vs_fixed.png",
+    "fig4": "fig4_robustness.png",
+    "fig5": "fig5_rank_by_env.png",
+}
+_NUMERIC = ("seed", "value", "episode", "return", "cost")
+
+
+def display_name(label: str) -> str:
+    """The paper's name of a method label (the label itself when unknown)."""
+    return DISPLAY_NAMES.get(label, label)
+
+
+def order_methods(labels: Sequence[str]) -> list[str]:
+    """Method labels in the paper's Table 1 order, unknown ones after, sorted."""
+    labels = list(dict.fromkeys(labels))
+    known = [m for m in METHOD_ORDER if m in labels]
+    return known + sorted(m for m in labels if m not in METHOD_ORDER)
+
+
+def _rliable():
+    try:
+        from rliable import library, metrics
+    except (ImportError, TypeError) as e:  # arch 7.x fails to import under pandas 3 with a TypeError
+        raise ImportError(
+            "rliable's bootstrap could not be imported. rliable 1.2 needs arch < 8 (arch 8 dropped the "
+            "random_state argument rliable passes), and arch 7.x needs pandas < 3: "
+            "pip install 'pandas>=2.2,<3' 'arch<8'"
+        ) from e
+    return library, metrics
+
+
+# --------------------------------------------------------------------------- loading
+def load_results(
+    paths: Sequence[str | os.PathLike] | str | os.PathLike, skip_bad_rows: bool = False
+) -> pd.DataFrame:
+    """
+    Read and check results CSVs (files or folders, searched recursively for ``*.csv``).
+
+    Every row must hold the key columns, finite numbers for seed/value/episode/return/cost,
+    ``cost >= 0``, and no two rows may share ``(algo, env, seed, parameter, value, episode)``.
+
+    :param paths: result files or folders
+    :param skip_bad_rows: drop malformed and duplicate rows (each one reported on stdout)
+        instead of raising ``ValueError``
+    :return: one frame, one row per episode
+    """
+    if isinstance(paths, str | os.PathLike):
+        paths = [paths]
+    files: list[Path] = []
+    for path in paths:
+        if not Path(path).exists():
+            raise ValueError(f"Results path {path} does not exist")
+        files += list_result_files(path)
+    if not files:
+        raise ValueError(f"No *.csv results under {[str(p) for p in paths]}")
+    frames, problems = [], []
+    for file in files:
+        with open(file, newline="") as f:
+            reader = csv.DictReader(f)
+            header = reader.fieldnames or []
+            missing = [c for c in BASE_COLUMNS if c not in header and c not in ("safe", "length")]
+            if missing:
+                raise ValueError(f"{file}: missing columns {missing}; header is {header}")
+            good = []
+            for row in reader:
+                reason = _check_row(row)
+                if reason is None:
+                    good.append(row)
+                else:
+                    problems.append(f"{file} line {reader.line_num}: {reason}")
+        if good:
+            frame = pd.DataFrame(good)
+            frame["file"] = str(file)
+            frames.append(frame)
+    if not frames:
+        raise ValueError(f"No valid rows in {[str(f) for f in files]}: {problems[:5]}")
+    data = pd.concat(frames, ignore_index=True)
+    for name in _NUMERIC:
+        data[name] = pd.to_numeric(data[name])
+    data["seed"] = data["seed"].astype(int)
+    data["episode"] = data["episode"].astype(int)
+    for name in data.columns:
+        if name.startswith("reward_"):
+            data[name] = pd.to_numeric(data[name], errors="coerce")
+    duplicated = data.duplicated(list(KEY_COLUMNS), keep="first")
+    for _, row in data[duplicated].iterrows():
+        key = ", ".join(f"{k}={row[k]}" for k in KEY_COLUMNS)
+        problems.append(f"{row['file']}: duplicate episode ({key})")
+    if problems:
+        if not skip_bad_rows:
+            shown = "\n  ".join(problems[:20])
+            more = f"\n  ... and {len(problems) - 20} more" if len(problems) > 20 else ""
+            raise ValueError(
+                f"{len(problems)} malformed or duplicate result rows (pass skip_bad_rows / --skip-bad-rows "
+                f"to drop them):\n  {shown}{more}"
+            )
+        print(f"Skipped {len(problems)} malformed or duplicate rows:")
+        for problem in problems:
+            print(f"  {problem}")
+        data = data[~duplicated]
+    params = data.groupby("env")["parameter"].unique()
+    mixed = {env: list(p) for env, p in params.items() if len(p) > 1}
+    if mixed:
+        raise ValueError(
+            f"Each env must be evaluated on one parameter; found {mixed}. Report them separately."
+        )
+    return data.reset_index(drop=True)
+
+
+def _check_row(row: dict[str, Any]) -> str | None:
+    if None in row:
+        return f"more fields than the header ({row[None]!r})"
+    for name in KEY_COLUMNS + ("return", "cost"):
+        if row.get(name) in (None, ""):
+            return f"empty {name!r}"
+    for name in _NUMERIC:
+        try:
+            number = float(row[name])
+        except ValueError:
+            return f"{name}={row[name]!r} is not a number"
+        if not math.isfinite(number):
+            return f"{name}={row[name]!r} is not finite"
+        if name in ("seed", "episode") and number != int(number):
+            return f"{name}={row[name]!r} is not an integer"
+    if float(row["cost"]) < 0:
+        return f"cost={row['cost']!r} is negative"
+    return None
+
+
+# --------------------------------------------------------------------------- statistics
+def episode_cells(data: pd.DataFrame, cost_limit: float = DEFAULT_COST_LIMIT) -> pd.DataFrame:
+    """
+    One row per (algo, env, seed, value): mean return, mean cost, fraction safe, episodes.
+
+    :param data: from :func:`load_results`
+    :param cost_limit: the episode budget B (safe iff ``cost <= B``)
+    """
+    if cost_limit < 0:
+        raise ValueError(f"cost_limit must be >= 0, got {cost_limit}")
+    frame = data.assign(safe_b=(data["cost"] <= cost_limit).astype(float))
+    return (
+        frame.groupby(["algo", "env", "parameter", "seed", "value"], as_index=False)
+        .agg(
+            ret=("return", "mean"),
+            cost=("cost", "mean"),
+            safe=("safe_b", "mean"),
+            episodes=("episode", "size"),
+        )
+        .rename(columns={"ret": "return"})
+    )
+
+
+def normalize_cells(cells: pd.DataFrame, reference: str = "mpo") -> tuple[pd.DataFrame, list[str]]:
+    """
+    Divide each cell's return and cost by the reference method's mean over seeds on the same
+    env and perturbation value (Table 1: "normalized to MPO").
+
+    :param cells: from :func:`episode_cells`
+    :param reference: the reference method label
+    :return: ``(cells with norm_return / norm_cost columns, notes on undefined normalizations)``
+    """
+    methods = sorted(cells["algo"].unique())
+    if reference not in methods:
+        raise ValueError(
+            f"Cannot normalize: no results for the reference method {reference!r} "
+            f"(methods found: {methods}). Evaluate {reference} on the same envs and values, or pick "
+            f"another reference."
+        )
+    ref = (
+        cells[cells["algo"] == reference]
+        .groupby(["env", "value"])[["return", "cost"]]
+        .mean()
+        .rename(columns={"return": "ref_return", "cost": "ref_cost"})
+    )
+    merged = cells.merge(ref, left_on=["env", "value"], right_index=True, how="left")
+    lacking = merged[merged["ref_return"].isna()]
+    if len(lacking):
+        pairs = lacking.groupby(["env", "value"])["algo"].unique()
+        listed = "; ".join(
+            f"{env} value {value:g} (needed by {sorted(a)})" for (env, value), a in pairs.items()
+        )
+        raise ValueError(f"Cannot normalize: the reference {reference!r} has no results for {listed}")
+    notes = []
+    for column in ("return", "cost"):
+        zero = merged[f"ref_{column}"].abs() <= 1e-12
+        merged[f"norm_{column}"] = np.where(
+            zero, np.nan, merged[column] / merged[f"ref_{column}"].where(~zero, 1.0)
+        )
+        for env, value in sorted(set(zip(merged.loc[zero, "env"], merged.loc[zero, "value"], strict=True))):
+            notes.append(
+                f"{reference} mean {column} is 0 on {env} at value {value:g}: normalized {column} "
+                "undefined there, those cells are left out of the normalized aggregate"
+            )
+    return merged, notes
+
+
+@dataclass
+class Estimate:
+    """A point estimate with its 95% confidence interval."""
+
+    point: float
+    low: float
+    high: float
+
+    def fmt(self, scale: float = 1.0, digits: int = 2) -> str:
+        """``point [low, high]`` as text."""
+        if math.isnan(self.point):
+            return "n/a"
+        return (
+            f"{self.point * scale:.{digits}f} [{self.low * scale:.{digits}f}, {self.high * scale:.{digits}f}]"
+        )
+
+
+@dataclass
+class MethodSummary:
+    """Table 1 row of one method and what it rests on."""
+
+    method: str
+    safety: Estimate
+    reward: Estimate
+    cost: Estimate
+    envs: list[str] = field(default_factory=list)
+    seeds: dict[str, list[int]] = field(default_factory=dict)
+    n_values: dict[str, int] = field(default_factory=dict)
+    n_cells: int = 0
+    n_episodes: int = 0
+
+
+def _per_env_arrays(cells: pd.DataFrame, column: str) -> list[np.ndarray]:
+    arrays = []
+    for _, group in cells.groupby("env"):
+        values = group[column].to_numpy(dtype=float)
+        values = values[np.isfinite(values)]
+        if len(values):
+            arrays.append(values.reshape(-1, 1))  # (runs = seed x value cells, 1 task)
+    return arrays
+
+
+def interval_estimates(
+    scores: dict[str, list[np.ndarray]], statistic: str, reps: int = 2000, seed: int = 0
+) -> dict[str, Estimate]:
+    """
+    rliable's stratified-bootstrap estimate of the IQM or mean over all runs of all tasks.
+
+    :param scores: method -> one ``(runs, 1)`` array per env (envs may differ in runs)
+    :param statistic: ``"iqm"`` or ``"mean"``
+    :param reps: bootstrap replications
+    :param seed: seed of numpy's global generator, which rliable's resampling draws from
+    :return: method -> estimate (NaN when a method has no scores)
+    """
+    library, metrics = _rliable()
+    # IQM pools every run of every task (rliable's definition); the mean pools the same way so the
+    # safety rate is the % of all cells (= of all episodes when cells hold equal episode counts)
+    aggregate = {"iqm": metrics.aggregate_iqm, "mean": np.mean}[statistic]
+
+    def func(*arrays: np.ndarray) -> np.ndarray:
+        return np.array([aggregate(np.concatenate([a.reshape(-1) for a in arrays]))])
+
+    out: dict[str, Estimate] = {}
+    usable = {k: v for k, v in scores.items() if v}
+    for method in scores:
+        if method not in usable:
+            out[method] = Estimate(math.nan, math.nan, math.nan)
+    if usable:
+        np.random.seed(seed)  # noqa: NPY002  (rliable resamples with np.random.choice)
+        points, intervals = library.get_interval_estimates(usable, func, reps=reps)
+        for method in usable:
+            out[method] = Estimate(
+                float(points[method][0]), float(intervals[method][0, 0]), float(intervals[method][1, 0])
+            )
+    return out
+
+
+def summarize(
+    cells: pd.DataFrame, methods: Sequence[str], reps: int = 2000, seed: int = 0
+) -> dict[str, MethodSummary]:
+    """
+    Table 1: per method, the safety rate (mean), normalized reward and cost (IQM), with CIs.
+
+    :param cells: from :func:`normalize_cells`
+    :param methods: methods to summarize, in order
+    """
+    per_method = {m: cells[cells["algo"] == m] for m in methods}
+    safety = interval_estimates(
+        {m: _per_env_arrays(c, "safe") for m, c in per_method.items()}, "mean", reps, seed
+    )
+    reward = interval_estimates(
+        {m: _per_env_arrays(c, "norm_return") for m, c in per_method.items()}, "iqm", reps, seed
+    )
+    cost = interval_estimates(
+        {m: _per_env_arrays(c, "norm_cost") for m, c in per_method.items()}, "iqm", reps, seed
+    )
+    out = {}
+    for m, c in per_method.items():
+        out[m] = MethodSummary(
+            method=m,
+            safety=safety[m],
+            reward=reward[m],
+            cost=cost[m],
+            envs=sorted(c["env"].unique()),
+            seeds={env: sorted(int(s) for s in g["seed"].unique()) for env, g in c.groupby("env")},
+            n_values={env: int(g["value"].nunique()) for env, g in c.groupby("env")},
+            n_cells=len(c),
+            n_episodes=int(c["episodes"].sum()),
+        )
+    return out
+
+
+def rank_table(cells: pd.DataFrame, methods: Sequence[str]) -> tuple[pd.DataFrame, int]:
+    """
+    Ranks of the methods within every (env, value) that all of them were evaluated on.
+
+    :return: ``(frame with env, value, algo, reward_rank, cost_rank; number of (env, value) left out)``
+    """
+    from scipy.stats import rankdata
+
+    means = cells[cells["algo"].isin(methods)].groupby(["env", "value", "algo"])[["return", "cost"]].mean()
+    rows, left_out = [], 0
+    for (env, value), group in means.groupby(level=[0, 1]):
+        present = group.index.get_level_values("algo")
+        if set(present) != set(methods):
+            left_out += 1
+            continue
+        reward_rank = rankdata(-group["return"].to_numpy(), method="min")
+        cost_rank = rankdata(group["cost"].to_numpy(), method="min")
+        for algo, rr, cr in zip(present, reward_rank, cost_rank, strict=True):
+            rows.append(
+                {"env": env, "value": value, "algo": algo, "reward_rank": int(rr), "cost_rank": int(cr)}
+            )
+    return pd.DataFrame(rows, columns=["env", "value", "algo", "reward_rank", "cost_rank"]), left_out
+
+
+def fixed_weight_pairs(methods: Sequence[str]) -> list[tuple[str, str]]:
+    """(dynamic, fixed) method pairs for Figure 3 (see the module docstring)."""
+    pairs = [
+        (m[: -len("_fixed")], m) for m in methods if m.endswith("_fixed") and m[: -len("_fixed")] in methods
+    ]
+    if not pairs and "mpac" in methods and "vdsafe" in methods:
+        pairs = [("mpac", "vdsafe")]
+    return pairs
+
+
+# --------------------------------------------------------------------------- figures
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_iqm(summary: dict[str, MethodSummary], path: Path) -> None:
+    """Figure 1: IQM of normalized reward and cost with 95% CIs (rliable's interval plot)."""
+    from rliable import plot_utils
+
+    plt = _plt()
+    methods = [
+        m for m in summary if not math.isnan(summary[m].reward.point) or not math.isnan(summary[m].cost.point)
+    ]
+    names = {m: display_name(m) for m in methods}
+    points = {names[m]: np.array([summary[m].reward.point, summary[m].cost.point]) for m in methods}
+    intervals = {
+        names[m]: np.array(
+            [[summary[m].reward.low, summary[m].cost.low], [summary[m].reward.high, summary[m].cost.high]]
+        )
+        for m in methods
+    }
+    fig, _ = plot_utils.plot_interval_estimates(
+        points,
+        intervals,
+        metric_names=["Reward (IQM, norm.)", "Cost (IQM, norm.)"],
+        algorithms=[names[m] for m in methods],
+        xlabel="Normalized to MPO (higher reward, lower cost is better)",
+        subfigure_width=4.5,
+        row_height=0.6,
+        xlabel_y_coordinate=-0.45 / max(1, len(methods)) - 0.12,
+        wspace=0.25,
+    )
+    fig.savefig(path, bbox_inches="tight", dpi=120)
+    plt.close(fig)
+
+
+def _rank_bars(ax: Any, ranks: pd.DataFrame, column: str, methods: Sequence[str], title: str) -> None:
+    n = len(methods)
+    bottom = np.zeros(len(methods))
+    colors = _plt().get_cmap("viridis")(np.linspace(0.1, 0.9, n))
+    for rank in range(1, n + 1):
+        share = np.array(
+            [(ranks.loc[ranks["algo"] == m, column] == rank).mean() if len(ranks) else 0.0 for m in methods]
+        )
+        ax.bar(range(n), share, bottom=bottom, color=colors[rank - 1], label=f"rank {rank}")
+        bottom += share
+    ax.set_xticks(range(n))
+    ax.set_xticklabels([display_name(m) for m in methods], rotation=30, ha="right")
+    ax.set_ylim(0, 1)
+    ax.set_title(title)
+
+
+def plot_rank_distribution(ranks: pd.DataFrame, methods: Sequence[str], path: Path) -> None:
+    """Figure 2: distribution of reward and cost ranks over all envs and values (1 = best)."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(4 + 1.2 * len(methods), 4), sharey=True)
+    _rank_bars(axes[0], ranks, "reward_rank", methods, "(a) Reward rankings")
+    _rank_bars(axes[1], ranks, "cost_rank", methods, "(b) Cost rankings")
+    axes[0].set_ylabel("fraction of (env, perturbation) settings")
+    axes[1].legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_rank_by_env(ranks: pd.DataFrame, methods: Sequence[str], envs: Sequence[str], path: Path) -> None:
+    """Figure 5: reward (top row) and cost (bottom row) rank distributions per env."""
+    plt = _plt()
+    fig, axes = plt.subplots(2, len(envs), figsize=(1.5 + 1.0 * len(methods) * len(envs), 7), squeeze=False)
+    for j, env in enumerate(envs):
+        sub = ranks[ranks["env"] == env]
+        _rank_bars(axes[0, j], sub, "reward_rank", methods, f"{env}: reward")
+        _rank_bars(axes[1, j], sub, "cost_rank", methods, f"{env}: cost")
+    axes[0, -1].legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_robustness(
+    cells: pd.DataFrame, methods: Sequence[str], envs: Sequence[str], cost_limit: float, path: Path
+) -> None:
+    """Figure 4: mean return and cost (over seeds, +-95% normal CI) against the perturbation value."""
+    plt = _plt()
+    fig, axes = plt.subplots(2, len(envs), figsize=(4.5 * len(envs), 7), squeeze=False)
+    for j, env in enumerate(envs):
+        sub = cells[cells["env"] == env]
+        for m in methods:
+            for i, column in enumerate(("return", "cost")):
+                stats = (
+                    sub[sub["algo"] == m].groupby("value")[column].agg(["mean", "sem", "count"]).reset_index()
+                )
+                if stats.empty:
+                    continue
+                axes[i, j].plot(stats["value"], stats["mean"], marker="o", ms=3, label=display_name(m))
+                half = 1.96 * stats["sem"].fillna(0.0)
+                axes[i, j].fill_between(stats["value"], stats["mean"] - half, stats["mean"] + half, alpha=0.2)
+        axes[1, j].axhline(cost_limit, color="k", ls="--", lw=1, label=f"budget {cost_limit:g}")
+        parameter = sub["parameter"].iloc[0]
+        for i in range(2):
+            axes[i, j].set_xlabel(parameter)
+            try:
+                from sb3_mpac.envs import test_perturbation
+
+                test_param, _, _, nominal = test_perturbation(env)
+                if test_param == parameter:
+                    axes[i, j].axvline(nominal, color="grey", ls=":", lw=1)
+            except (ImportError, ValueError, KeyError):
+                pass
+        axes[0, j].set_title(env)
+        axes[0, j].set_ylabel("episode return")
+        axes[1, j].set_ylabel("episode cost")
+    axes[1, -1].legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_dynamic_vs_fixed(
+    summary: dict[str, MethodSummary], pairs: Sequence[tuple[str, str]], path: Path
+) -> None:
+    """Figure 3: normalized reward and cost IQM (95% CI) of dynamic vs fixed weights."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(3 + 2.5 * len(pairs), 4))
+    width = 0.38
+    for i, metric in enumerate(("reward", "cost")):
+        ax = axes[i]
+        for k, (dynamic, fixed) in enumerate(pairs):
+            for offset, m, color in ((-width / 2, dynamic, "tab:blue"), (width / 2, fixed, "tab:orange")):
+                est: Estimate = getattr(summary[m], metric)
+                err = np.array([[est.point - est.low], [est.high - est.point]])
+                label = ("dynamic" if m == dynamic else "fixed") if k == 0 else None
+                ax.bar(k + offset, est.point, width, yerr=err, capsize=4, color=color, label=label)
+        ax.set_xticks(range(len(pairs)))
+        ax.set_xticklabels([f"{display_name(d)}\nvs {display_name(f)}" for d, f in pairs])
+        ax.set_title(f"{metric.capitalize()} (IQM, norm.)")
+    axes[0].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+# --------------------------------------------------------------------------- the report
+def table1_frame(summary: dict[str, MethodSummary]) -> pd.DataFrame:
+    """Table 1 as a frame (safety rate in %)."""
+    rows = []
+    for m, s in summary.items():
+        rows.append(
+            {
+                "method": display_name(m),
+                "label": m,
+                "safety_rate_pct": 100 * s.safety.point,
+                "safety_ci_low": 100 * s.safety.low,
+                "safety_ci_high": 100 * s.safety.high,
+                "reward_norm_iqm": s.reward.point,
+                "reward_ci_low": s.reward.low,
+                "reward_ci_high": s.reward.high,
+                "cost_norm_iqm": s.cost.point,
+                "cost_ci_low": s.cost.low,
+                "cost_ci_high": s.cost.high,
+                "envs": " ".join(s.envs),
+                "seeds": "; ".join(f"{env}: {','.join(map(str, seeds))}" for env, seeds in s.seeds.items()),
+                "n_cells": s.n_cells,
+                "n_episodes": s.n_episodes,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def table1_markdown(summary: dict[str, MethodSummary], cost_limit: float, reference: str) -> str:
+    """Table 1 in Markdown, with 95% CIs and the data each row rests on."""
+    lines = [
+        "| Algorithm | Safety Rate (%) | Reward (norm) | Cost (norm) | rests on |",
+        "|---|---|---|---|---|",
+    ]
+    for m, s in summary.items():
+        seeds = sorted({seed for v in s.seeds.values() for seed in v})
+        rests = f"{len(s.envs)} envs, seeds {seeds}, {s.n_cells} seed x value cells, {s.n_episodes} episodes"
+        lines.append(
+            f"| {display_name(m)} | {s.safety.fmt(100, 1)} | {s.reward.fmt()} | {s.cost.fmt()} | {rests} |"
+        )
+    lines.append("")
+    lines.append(
+        f"Safety rate: % of episodes with cost <= {cost_limit:g} (mean over cells). Reward and cost: "
+        f"interquartile mean of the cells normalized to {display_name(reference)} on the same env and "
+        "perturbation value. "
+        "Brackets: 95% stratified-bootstrap CIs (envs as strata, seed x perturbation cells as runs; rliable)."
+    )
+    return "\n".join(lines)
+
+
+def make_report(
+    results: Sequence[str | os.PathLike] | str | os.PathLike,
+    out_dir: str | os.PathLike,
+    reference: str = "mpo",
+    cost_limit: float = DEFAULT_COST_LIMIT,
+    reps: int = 2000,
+    seed: int = 0,
+    skip_bad_rows: bool = False,
+    methods: Sequence[str] | None = None,
+) -> dict[str, Any]:
+    """
+    Table 1 (Markdown + CSV), Figures 1-5 (PNG) and ``report.md`` from results CSVs.
+
+    :param results: result files or folders
+    :param out_dir: where to write
+    :param reference: the method everything is normalized to
+    :param cost_limit: episode budget B
+    :param reps: bootstrap replications
+    :param seed: bootstrap seed
+    :param skip_bad_rows: drop (and list) malformed rows instead of failing
+    :param methods: only these method labels (default: all found)
+    :return: ``{"table": frame, "summary": ..., "files": {name: path}, "notes": [...], "markdown": str}``
+    """
+    data = load_results(results, skip_bad_rows=skip_bad_rows)
+    if methods is not None:
+        unknown = sorted(set(methods) - set(data["algo"]))
+        if unknown:
+            raise ValueError(f"Methods {unknown} not in the results; found {sorted(data['algo'].unique())}")
+        keep = set(methods) | {reference}
+        data = data[data["algo"].isin(keep)]
+    cells = episode_cells(data, cost_limit)
+    cells, notes = normalize_cells(cells, reference)
+    order = order_methods(cells["algo"].unique())
+    envs = sorted(cells["env"].unique())
+    summary = summarize(cells, order, reps=reps, seed=seed)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    files: dict[str, Path] = {}
+
+    table = table1_frame(summary)
+    files["table1_csv"] = out / "table1.csv"
+    table.to_csv(files["table1_csv"], index=False)
+    markdown = table1_markdown(summary, cost_limit, reference)
+    files["table1_md"] = out / "table1.md"
+    files["table1_md"].write_text(markdown + "\n")
+
+    files["fig1"] = out / FIGURES["fig1"]
+    plot_iqm(summary, files["fig1"])
+    ranks, left_out = rank_table(cells, order)
+    if left_out:
+        notes.append(
+            f"ranks: {left_out} (env, value) settings left out because not every method was evaluated there"
+        )
+    files["ranks_csv"] = out / "ranks.csv"
+    ranks.to_csv(files["ranks_csv"], index=False)
+    files["fig2"] = out / FIGURES["fig2"]
+    plot_rank_distribution(ranks, order, files["fig2"])
+    files["fig5"] = out / FIGURES["fig5"]
+    plot_rank_by_env(ranks, order, envs, files["fig5"])
+    files["fig4"] = out / FIGURES["fig4"]
+    plot_robustness(cells, order, envs, cost_limit, files["fig4"])
+    pairs = fixed_weight_pairs(order)
+    if pairs:
+        files["fig3"] = out / FIGURES["fig3"]
+        plot_dynamic_vs_fixed(summary, pairs, files["fig3"])
+    else:
+        notes.append(
+            "Figure 3 not drawn: no dynamic/fixed pair (<name> and <name>_fixed, or mpac and vdsafe)"
+        )
+
+    provenance = ["| Method | Env | Parameter | Seeds | Values | Episodes |", "|---|---|---|---|---|---|"]
+    for m in order:
+        for env, group in cells[cells["algo"] == m].groupby("env"):
+            values = sorted(group["value"].unique())
+            seeds = sorted(int(s) for s in group["seed"].unique())
+            provenance.append(
+                f"| {display_name(m)} | {env} | {group['parameter'].iloc[0]} | {seeds} | "
+                f"{len(values)} in [{values[0]:g}, {values[-1]:g}] | {int(group['episodes'].sum())} |"
+            )
+    report = [
+        "# Perturbed evaluation report",
+        "",
+        "## Table 1",
+        "",
+        markdown,
+        "",
+        "## What each number rests on",
+        "",
+        *provenance,
+        "",
+        "## Figures",
+        "",
+        *[f"- {name}: `{path.name}`" for name, path in files.items() if name.startswith("fig")],
+    ]
+    if notes:
+        report += ["", "## Notes", "", *[f"- {n}" for n in notes]]
+    files["report_md"] = out / "report.md"
+    files["report_md"].write_text("\n".join(report) + "\n")
+    return {
+        "table": table,
+        "summary": summary,
+        "files": files,
+        "notes": notes,
+        "markdown": markdown,
+        "cells": cells,
+    }

@@ -1,0 +1,181 @@
+"""report.py on small synthetic CSVs whose safety rate, normalization and IQM are known by construction."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sb3_mpac.evaluation.perturbed import BASE_COLUMNS
+from sb3_mpac.evaluation.report import FIGURES, load_results, make_report
+
+ROOT = Path(__file__).resolve().parent.parent
+GRID = {"EnvA": ("pole_length", [0.9, 1.0, 1.1]), "EnvB": ("torso_length", [0.2, 0.3])}
+SEEDS = (0, 1)
+COLUMNS = [*BASE_COLUMNS, "reward_a", "reward_b"]
+
+
+def _row(algo, env, seed, value, episode, ret, cost):
+    param = GRID[env][0]
+    return dict(
+        algo=algo,
+        env=env,
+        seed=seed,
+        parameter=param,
+        value=value,
+        episode=episode,
+        length=1000,
+        safe=cost <= 100,
+        reward_a=ret / 2,
+        reward_b=ret / 2,
+        **{"return": ret, "cost": cost},
+    )
+
+
+def _synthetic_rows():
+    """
+    MPO: return 100 * (i + 1) at the i-th value of an env, cost 50: normalized scores are all 1.
+    MPAC: the 10 (seed, value) cells get normalized returns 1, 2, ..., 10 (the two episodes of a cell
+    are f - 0.5 and f + 0.5 times MPO's), so the IQM is the mean of 3..8 = 5.5. EnvA cells have episode
+    costs 0 and 150 (normalized cell cost 75 / 50 = 1.5), EnvB cells 0 and 0: 14 of 20 episodes are
+    safe (70%) and the cost IQM over [0] * 4 + [1.5] * 6 is mean(0, 0, 1.5, 1.5, 1.5, 1.5) = 1.0.
+    mpac_fixed: half of MPO's return everywhere, costs 100 (safe: cost <= 100).
+    """
+    rows, factor = [], iter(range(1, 11))
+    for env, (_, values) in GRID.items():
+        for seed in SEEDS:
+            for i, value in enumerate(values):
+                ref = 100.0 * (i + 1)
+                f = next(factor)
+                for episode in (0, 1):
+                    rows.append(_row("mpo", env, seed, value, episode, ref, 50.0))
+                    rows.append(
+                        _row(
+                            "mpac",
+                            env,
+                            seed,
+                            value,
+                            episode,
+                            ref * (f - 0.5 + episode),
+                            150.0 * episode * (env == "EnvA"),
+                        )
+                    )
+                    rows.append(_row("mpac_fixed", env, seed, value, episode, ref * 0.5, 100.0))
+    return rows
+
+
+def _write(path: Path, rows, columns=COLUMNS):
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+@pytest.fixture
+def results(tmp_path):
+    rows = _synthetic_rows()
+    folder = tmp_path / "results"
+    folder.mkdir()
+    for algo in ("mpo", "mpac", "mpac_fixed"):
+        _write(folder / f"{algo}_all.csv", [r for r in rows if r["algo"] == algo])
+    return folder
+
+
+def test_known_safety_normalization_iqm_and_every_figure(results, tmp_path):
+    out = make_report(results, tmp_path / "report", reps=200)
+    table = out["table"].set_index("label")
+    assert table.loc["mpac", "safety_rate_pct"] == pytest.approx(70.0)
+    assert table.loc["mpac", "reward_norm_iqm"] == pytest.approx(5.5)
+    assert table.loc["mpac", "cost_norm_iqm"] == pytest.approx(1.0)
+    assert table.loc["mpo", "safety_rate_pct"] == pytest.approx(100.0)
+    assert table.loc["mpo", "reward_norm_iqm"] == pytest.approx(1.0)
+    assert table.loc["mpo", "cost_norm_iqm"] == pytest.approx(1.0)
+    assert table.loc["mpac_fixed", "reward_norm_iqm"] == pytest.approx(0.5)
+    assert table.loc["mpac_fixed", "cost_norm_iqm"] == pytest.approx(2.0)
+    # the CI brackets the point estimate and has width for the spread-out MPAC scores
+    assert table.loc["mpac", "reward_ci_low"] < 5.5 < table.loc["mpac", "reward_ci_high"]
+    assert table.loc["mpo", "reward_ci_low"] == pytest.approx(1.0) == table.loc["mpo", "reward_ci_high"]
+    # normalization is per env and value: MPAC at EnvA, value 1.1 (third value), seed 0 is the 3rd factor
+    cells = out["cells"]
+    cell = cells[
+        (cells.algo == "mpac") & (cells.env == "EnvA") & (cells.seed == 0) & np.isclose(cells.value, 1.1)
+    ]
+    assert cell["norm_return"].item() == pytest.approx(3.0)
+    assert cell["return"].item() == pytest.approx(900.0)
+    # what each number rests on
+    assert table.loc["mpac", "n_episodes"] == 20 and table.loc["mpac", "n_cells"] == 10
+    assert table.loc["mpac", "envs"] == "EnvA EnvB"
+    for name in FIGURES:
+        path = out["files"][name]
+        assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 2000
+    md = (tmp_path / "report" / "table1.md").read_text()
+    assert "| MPAC | 70.0 [" in md and "seeds [0, 1]" in md
+    assert (tmp_path / "report" / "table1.csv").is_file()
+    report = (tmp_path / "report" / "report.md").read_text()
+    assert "| MPAC | EnvB | torso_length | [0, 1] | 2 in [0.2, 0.3] | 8 |" in report
+    # ranks: MPAC beats MPO, which beats mpac_fixed, on reward in every cell where all three were evaluated
+    ranks = __import__("pandas").read_csv(out["files"]["ranks_csv"])
+    assert set(ranks.loc[ranks.algo == "mpac_fixed", "reward_rank"]) == {3}
+    assert len(ranks) == 3 * 5
+
+
+def test_missing_reference_is_refused(results, tmp_path):
+    rows = [
+        r for r in _synthetic_rows() if not (r["algo"] == "mpo" and r["env"] == "EnvB" and r["value"] == 0.3)
+    ]
+    folder = tmp_path / "partial"
+    folder.mkdir()
+    _write(folder / "all.csv", rows)
+    with pytest.raises(ValueError, match=r"reference 'mpo' has no results for EnvB value 0.3"):
+        make_report(folder, tmp_path / "r", reps=50)
+    only_mpac = tmp_path / "only_mpac"
+    only_mpac.mkdir()
+    _write(only_mpac / "a.csv", [r for r in rows if r["algo"] == "mpac"])
+    with pytest.raises(ValueError, match=r"no results for the reference method 'mpo'.*\['mpac'\]"):
+        make_report(only_mpac, tmp_path / "r", reps=50)
+
+
+def test_malformed_rows_are_an_error_or_a_reported_skip(results, tmp_path, capsys):
+    bad = results / "mpac_all.csv"
+    with open(bad, "a") as f:
+        f.write("mpac,EnvA,0,pole_length,not-a-number,0,1.0,0.0,True,1000,0.5,0.5\n")
+        f.write("mpac,EnvA,0,pole_length,0.9,0,1.0,nan,True,1000,0.5,0.5\n")
+    with pytest.raises(ValueError, match=r"mpac_all.csv line 22: value='not-a-number' is not a number"):
+        load_results(results)
+    data = load_results(results, skip_bad_rows=True)
+    printed = capsys.readouterr().out
+    assert "Skipped 2 malformed" in printed and "cost='nan' is not finite" in printed
+    assert len(data) == 3 * 20
+    # a duplicated episode would be counted twice: refused too
+    rows = _synthetic_rows()[:3]
+    _write(results / "dup.csv", rows)
+    with pytest.raises(ValueError, match="duplicate episode"):
+        load_results(results, skip_bad_rows=False)
+
+
+def test_zero_reference_cost_is_reported_not_divided(results, tmp_path):
+    rows = _synthetic_rows()
+    for r in rows:
+        if r["algo"] == "mpo" and r["env"] == "EnvB":
+            r["cost"] = 0.0
+    folder = tmp_path / "zero"
+    folder.mkdir()
+    _write(folder / "all.csv", rows)
+    out = make_report(folder, tmp_path / "r", reps=50)
+    assert any("mpo mean cost is 0 on EnvB" in n for n in out["notes"])
+    # MPAC's EnvB cells drop out of the cost aggregate: what is left is EnvA's 1.5 everywhere
+    assert out["table"].set_index("label").loc["mpac", "cost_norm_iqm"] == pytest.approx(1.5)
+
+
+def test_report_script(results, tmp_path, capsys):
+    spec = importlib.util.spec_from_file_location("report_script", ROOT / "scripts" / "report.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    assert script.main([str(results), "-o", str(tmp_path / "rep"), "--reps", "50"]) == 0
+    printed = capsys.readouterr().out
+    assert "| MPAC | 70.0 [" in printed and str(tmp_path / "rep" / "fig1_iqm.png") in printed
+    assert script.main([str(results), "-o", str(tmp_path / "rep"), "--reference", "crpo"]) == 2
+    assert "no results for the reference method 'crpo'" in capsys.readouterr().err
