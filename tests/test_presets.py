@@ -1,0 +1,82 @@
+"""The baselines are MPAC configurations; each learns on the toy env and on CartpoleSwingup-RWRL."""
+
+import gymnasium as gym
+import pytest
+import torch as th
+
+import sb3_mpac
+from sb3_mpac import CRPO, MPAC, MPO, RAMU, VDSafe
+from sb3_mpac.envs.toy import SafePointMassEnv
+
+ALGOS = [MPAC, MPO, CRPO, VDSafe, RAMU]
+TINY = dict(
+    learning_starts=50,
+    train_freq=50,
+    batch_size=32,
+    buffer_size=1_000,
+    n_action_samples=4,
+    n_perturbations=3,
+    policy_kwargs=dict(net_arch=[16, 16]),
+)
+
+
+def params(model):
+    return th.cat([p.detach().flatten() for p in model.policy.state_dict().values()])
+
+
+def test_configurations():
+    env = SafePointMassEnv()
+    expected = {
+        MPAC: dict(use_vector_reward=True, robust=True, safety="crpo", weighting="influence", heads=3),
+        MPO: dict(use_vector_reward=False, robust=False, safety=None, weighting="influence", heads=2),
+        CRPO: dict(use_vector_reward=False, robust=False, safety="crpo", weighting="influence", heads=2),
+        VDSafe: dict(use_vector_reward=True, robust=False, safety="crpo", weighting="fixed", heads=3),
+        RAMU: dict(use_vector_reward=False, robust=True, safety="crpo", weighting="influence", heads=2),
+    }
+    for cls, config in expected.items():
+        model = cls("MlpPolicy", env, **TINY)
+        heads = config.pop("heads")
+        assert {key: getattr(model, key) for key in config} == config, cls.__name__
+        assert model.critic.n_heads == heads
+    assert MPO("MlpPolicy", env, **TINY).component_risks == ["expectation"]
+    assert VDSafe("MlpPolicy", env, **TINY).component_risks == ["expectation", "expectation"]
+    assert th.allclose(VDSafe("MlpPolicy", env, **TINY)._fixed_phi, th.tensor([0.5, 0.5]))
+    ramu = RAMU("MlpPolicy", env, **TINY)
+    assert ramu.component_risks == ["wang_0.75"] and ramu.cost_risk == "wang_0.75"
+    # Defaults stay overridable
+    assert MPO("MlpPolicy", env, safety="lagrangian", **TINY).safety == "lagrangian"
+    assert set(sb3_mpac.__all__) >= {"MPAC", "MPO", "CRPO", "VDSafe", "RAMU"}
+
+
+@pytest.mark.parametrize("cls", ALGOS)
+def test_learns_on_toy_env_and_same_seed_same_result(cls):
+    results = []
+    for _ in range(2):
+        model = cls("MlpPolicy", SafePointMassEnv(), seed=7, **TINY)
+        before = params(model)
+        model.learn(200)
+        results.append(params(model))
+        assert model._n_updates == 150 and th.all(th.isfinite(results[-1]))
+        assert not th.equal(before, results[-1])
+    assert th.equal(results[0], results[1])
+
+
+@pytest.mark.parametrize("cls", ALGOS)
+def test_learns_on_cartpole_swingup_rwrl(cls):
+    env = gym.make("CartpoleSwingup-RWRL")
+    model = cls("MlpPolicy", env, seed=1, **TINY)
+    before = params(model)
+    model.learn(150)
+    after = params(model)
+    assert model._n_updates == 100 and th.all(th.isfinite(after)) and not th.equal(before, after)
+    expected_heads = 4 if cls in (MPAC, VDSafe) else 2  # 3 Appendix G components + cost, or scalar + cost
+    assert model.critic.n_heads == expected_heads
+    if cls is MPAC:
+        assert model.component_risks == ["cvar_0.5", "cvar_0.3", "cvar_0.1"]  # the env's Appendix G levels
+        assert model.replay_buffer.costs[:150].sum() >= 0
+        assert model.replay_buffer.vector_rewards[:150].std() > 0
+
+
+def test_rwrl_same_seed_same_result():
+    results = [params(MPAC("MlpPolicy", "CartpoleSwingup-RWRL", seed=2, **TINY).learn(120)) for _ in range(2)]
+    assert th.equal(*results)
