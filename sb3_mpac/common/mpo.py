@@ -81,17 +81,22 @@ def temperature_dual(q: th.Tensor, eta: th.Tensor | float, epsilon: float) -> th
     return eta * epsilon + eta * lse.mean()
 
 
-def _kl_stats(q: th.Tensor, log_eta: th.Tensor, with_var: bool) -> tuple[th.Tensor, th.Tensor | None]:
-    """Mean over states of KL(softmax(q/eta) || uniform) and of Var_w(q/eta), for K values of log eta."""
-    z = q.unsqueeze(0) * th.exp(-log_eta)[:, None, None]  # (K, N, B)
-    lse = th.logsumexp(z, dim=1, keepdim=True)
-    w = th.exp(z - lse)
-    wz = w * z
-    mean_z = wz.sum(1)
-    kl = (mean_z - lse.squeeze(1)).mean(-1) + math.log(q.shape[0])
+def _kl_stats(qc: th.Tensor, log_eta: th.Tensor, with_var: bool) -> tuple[th.Tensor, th.Tensor | None]:
+    """
+    Mean over states of KL(softmax(q / eta) || uniform) (and of Var_w(q / eta)) for K values of log eta.
+
+    ``qc = q - max_N q`` is centred per state, so ``z = qc / eta <= 0`` with a 0 in every column: one
+    ``exp`` without overflow and a normaliser ``S >= 1``, instead of a logsumexp and a second softmax.
+    """
+    z = qc.unsqueeze(0) * th.exp(-log_eta)[:, None, None]  # (K, N, B)
+    e = th.exp(z)
+    norm = e.sum(1)
+    ez = e * z
+    mean_z = ez.sum(1) / norm
+    kl = (mean_z - th.log(norm)).mean(-1) + math.log(qc.shape[0])
     if not with_var:
         return kl, None
-    var = ((wz * z).sum(1) - mean_z.square()).clamp_min(0.0).mean(-1)
+    var = ((ez * z).sum(1) / norm - mean_z.square()).clamp_min(0.0).mean(-1)
     return kl, var
 
 
@@ -113,7 +118,7 @@ def solve_temperature(
     eta_init: th.Tensor | float,
     eta_min: float = 1e-6,
     eta_max: float = 1e6,
-    n_grid: int = 16,
+    n_grid: int = 8,
     n_rounds: int = 2,
     n_newton: int = 3,
     local_width: float = 1.0,
@@ -158,6 +163,7 @@ def solve_temperature(
         _check_positive("eta_init", eta_init)
     with th.no_grad():
         q = q.detach()
+        q = q - q.amax(dim=0, keepdim=True)  # centred per state, see _kl_stats
         lo, hi = math.log(eta_min), math.log(eta_max)
         t0 = th.as_tensor(eta_init, dtype=q.dtype, device=q.device).reshape(()).log().clamp(lo, hi)
         unit = th.linspace(0.0, 1.0, n_grid, dtype=q.dtype, device=q.device)
@@ -208,6 +214,11 @@ def action_penalty(
     :param high: upper action bound, float or (A,)
     :return: (N, B) penalty objective (<= 0)
     """
+    scalars = all(isinstance(b, (int, float)) and not isinstance(b, bool) for b in (low, high))
+    if scalars:  # fast path: no bound tensors at all
+        if not low <= high:
+            raise ValueError(f"Action bounds must satisfy low <= high, got low={low!r}, high={high!r}")
+        return -th.linalg.vector_norm(actions - th.clamp(actions, low, high), dim=-1)
     bounds = []
     for name, bound in (("low", low), ("high", high)):
         if not isinstance(bound, th.Tensor):
