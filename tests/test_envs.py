@@ -395,3 +395,30 @@ def test_helpers():
     for helper in (rwrl_envs.test_perturbation, rwrl_envs.dr_perturb_spec, rwrl_envs.make_dr_env):
         with pytest.raises(ValueError, match="'Hopper-RWRL'.*CartpoleSwingup-RWRL"):
             helper("Hopper-RWRL")
+
+
+def test_vec_env_get_attr_reaches_the_contract_attributes():
+    from stable_baselines3.common.env_util import make_vec_env
+
+    venv = make_vec_env("QuadrupedRun-RWRL", n_envs=2, seed=0)
+    assert venv.get_attr("reward_risks") == [["cvar_0.5", "cvar_0.3", "cvar_0.1"]] * 2
+    assert venv.get_attr("cost_constraints") == [["joint_angle"]] * 2
+    assert venv.get_attr("safety_coeff") == [0.3, 0.3]
+    venv.reset()
+    _, _, _, infos = venv.step(np.zeros((2, 12), dtype=np.float32))
+    assert all({"cost", "constraints", "vector_reward", "perturbation"} <= set(i) for i in infos)
+
+
+def test_render_modes():
+    with pytest.raises(ValueError, match="'human'.*rgb_array"):
+        gym.make("CartpoleSwingup-RWRL", render_mode="human")
+    env = gym.make("CartpoleSwingup-RWRL")
+    env.reset(seed=0)
+    assert env.render() is None
+    env = gym.make("CartpoleSwingup-RWRL", render_mode="rgb_array")
+    env.reset(seed=0)
+    try:
+        frame = env.render()
+    except Exception as err:  # no OpenGL backend on this machine (set MUJOCO_GL=egl or osmesa)
+        pytest.skip(f"MuJoCo rendering unavailable: {err}")
+    assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8 and frame.std() > 0
