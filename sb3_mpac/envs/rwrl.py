@@ -450,7 +450,14 @@ class RWRLEnv(gym.Env[np.ndarray, np.ndarray]):
         # The model may have been rebuilt (perturbation): rebind the data views.
         self.probe.bind(self.physics)
         self._steps = 0
-        return self._observation(), {"constraints": np.array(self.probe.flags(), dtype=bool)}
+        flags = self.probe.flags()
+        return self._observation(), {"cost": self._cost(flags), "constraints": np.array(flags, dtype=bool)}
+
+    def _cost(self, flags: tuple[bool, ...]) -> float:
+        for i in self._active:
+            if not flags[i]:
+                return 1.0
+        return 0.0
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """One control step, as ``dm_control.rl.control.Environment.step`` takes it."""
@@ -459,12 +466,7 @@ class RWRLEnv(gym.Env[np.ndarray, np.ndarray]):
         self.dm_task.after_step(self.physics)
         self._steps += 1
         flags = self.probe.flags()
-        cost = 0.0
-        for i in self._active:
-            if not flags[i]:
-                cost = 1.0
-                break
-        info = {"cost": cost, "constraints": np.array(flags, dtype=bool)}
+        info = {"cost": self._cost(flags), "constraints": np.array(flags, dtype=bool)}
         return self._observation(), self.probe.base_reward(), False, self._steps >= self.time_limit, info
 
     def render(self) -> np.ndarray | None:

@@ -134,6 +134,8 @@ class VectorRewardWrapper(gym.Wrapper):
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
         self._probe.bind(_physics_of(self.env))  # the model may have been rebuilt
+        components = self._probe.reward_components(self._probe.base_reward())
+        info["vector_reward"] = np.array(components, dtype=np.float32)  # of the initial state
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
