@@ -69,6 +69,9 @@ def test_ids_registered_and_contract_attributes():
         assert env.get_wrapper_attr("reward_risks") == ["cvar_0.5", "cvar_0.3", "cvar_0.1"]
         assert len(env.get_wrapper_attr("reward_names")) == 3
         assert env.observation_space.dtype == np.float32
+        _, info = env.reset(seed=0)
+        assert set(info) == {"cost", "constraints", "vector_reward", "perturbation"}
+        assert info["vector_reward"].shape == (3,) and info["perturbation"] == {}
 
 
 def test_constraint_names_in_facts_order():

@@ -380,7 +380,8 @@ class RWRLEnv(gym.Env[np.ndarray, np.ndarray]):
     ``step`` returns the dm_control reward; ``info["constraints"]`` is a fresh bool array of all
     the domain's constraint flags (True = satisfied, order ``constraint_names``) and
     ``info["cost"]`` is 1.0 when any constraint in ``cost_constraints`` is violated after the
-    step, else 0.0. Episodes are truncated after ``time_limit`` steps (never terminated).
+    step, else 0.0; ``reset``'s info has both for the initial state. Episodes are truncated
+    after ``time_limit`` steps (never terminated).
 
     :param domain: ``"cartpole"``, ``"walker"`` or ``"quadruped"``
     :param task: dm_control task name
