@@ -28,9 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--reps", type=int, default=2000, help="bootstrap replications (default: 2000)")
     parser.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     parser.add_argument("--methods", nargs="+", default=None, help="only these method labels")
-    parser.add_argument(
-        "--skip-bad-rows", action="store_true", help="drop (and list) bad or duplicate rows"
-    )
+    parser.add_argument("--skip-bad-rows", action="store_true", help="drop (and list) bad or duplicate rows")
     return parser
 
 

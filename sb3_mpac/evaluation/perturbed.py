@@ -479,6 +479,20 @@ def evaluate_group(task: GroupTask) -> list[dict[str, Any]]:
     return rows
 
 
+def _pool_context() -> Any:
+    """
+    A multiprocessing context for the workers: ``forkserver`` preloading torch and sb3_mpac (workers
+    fork from a clean process that imported them once) where available, else ``spawn``. Never a
+    plain fork of this process, whose torch threads may already run.
+    """
+    try:
+        context = get_context("forkserver")
+    except ValueError:  # pragma: no cover - no forkserver on this platform
+        return get_context("spawn")
+    context.set_forkserver_preload(["torch", "sb3_mpac", "sb3_mpac.evaluation.perturbed"])
+    return context
+
+
 def _init_worker(num_threads: int) -> None:
     import torch as th
 
@@ -597,7 +611,7 @@ def evaluate_runs(
             for task in tasks:
                 _store(task, evaluate_group(task))
         else:
-            context = get_context("spawn")  # no fork after torch has started its threads
+            context = _pool_context()
             workers = min(n_jobs, len(tasks))
             with ProcessPoolExecutor(
                 workers, mp_context=context, initializer=_init_worker, initargs=(1,)

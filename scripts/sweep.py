@@ -1,0 +1,289 @@
+"""Run the grid of train + evaluate jobs (methods x envs x seeds), locally or on a Ray cluster.
+
+Example::
+
+    python scripts/sweep.py --algos mpac mpo crpo vdsafe ramu dr \\
+        --envs CartpoleSwingup-RWRL WalkerWalk-RWRL --seeds 5 -f logs -o results --report report
+    python scripts/sweep.py ... --backend ray --address auto     # pip install 'sb3_mpac[ray]'
+
+One job = ``scripts/train.py --algo A --env E --seed S -uuid`` (skipped when a model of that
+seed is already in the log folder) then ``scripts/evaluate.py`` for that seed (resumes).
+A job whose model and evaluation rows all exist is skipped without starting anything, so a
+rerun only does what is missing. Each job writes its output to
+``<log folder>/sweep_logs/<algo>_<env>_seed<S>.log``; a failed job is reported with that
+path and the others go on (exit code 1 at the end if any failed).
+
+Locally, jobs run as subprocesses, ``--n-jobs`` at a time (default: the number of cores).
+With ``--backend ray`` each job becomes a Ray task (``num_cpus=1``) on the cluster at
+``--address``; the workers must see the same repository path and log/result folders (a
+shared file system), as the jobs read and write them directly.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+SCRIPTS = Path(__file__).resolve().parent
+
+
+@dataclass(frozen=True)
+class Job:
+    """One (algo, env, seed) of the grid and the commands that make it."""
+
+    algo: str
+    env_id: str
+    seed: int
+    train_cmd: tuple[str, ...]
+    eval_cmd: tuple[str, ...]
+    log_path: str
+    eval_extra: tuple[str, ...] = ()
+
+    @property
+    def name(self) -> str:
+        return f"{self.algo}/{self.env_id}/seed {self.seed}"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    formatter = argparse.RawDescriptionHelpFormatter
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=formatter)
+    parser.add_argument("--algos", nargs="+", required=True, help="Zoo algo names")
+    parser.add_argument("--envs", nargs="+", required=True, help="env ids")
+    parser.add_argument("--seeds", type=int, default=5, help="number of seeds (default: 5)")
+    parser.add_argument(
+        "--first-seed", type=int, default=0, help="seeds are first-seed ... first-seed + seeds - 1"
+    )
+    parser.add_argument("-f", "--log-folder", default="logs", help="RL Zoo log folder (default: logs)")
+    parser.add_argument("-o", "--out", default="results", help="results folder (default: results)")
+    parser.add_argument(
+        "--train-args", default="", help='extra train.py arguments, one string (e.g. "-n 50000")'
+    )
+    parser.add_argument(
+        "--eval-args", default="", help='extra evaluate.py arguments, one string (e.g. "--levels 5")'
+    )
+    parser.add_argument("--backend", choices=["local", "ray"], default="local", help="where jobs run")
+    parser.add_argument(
+        "--address", default=None, help="Ray cluster address (default: ray.init's own choice)"
+    )
+    parser.add_argument(
+        "--n-jobs", type=int, default=os.cpu_count() or 1, help="local jobs at a time (default: cores)"
+    )
+    parser.add_argument(
+        "--report", default=None, metavar="DIR", help="run report.py on the results into DIR at the end"
+    )
+    return parser
+
+
+def make_jobs(args: argparse.Namespace) -> list[Job]:
+    """The grid, with each job's train and evaluate command lines."""
+    python = sys.executable
+    train_extra = shlex.split(args.train_args)
+    eval_extra = shlex.split(args.eval_args)
+    if any(flag in train_extra for flag in ("--algo", "--env", "--seed", "-f", "--log-folder")):
+        raise ValueError(
+            f"--train-args must not set --algo/--env/--seed/-f (the sweep does): {args.train_args!r}"
+        )
+    if any(flag in eval_extra for flag in ("--algo", "--env", "--seeds", "-f", "--folder", "-o", "--out")):
+        raise ValueError(
+            f"--eval-args must not set --algo/--env/--seeds/-f/-o (the sweep does): {args.eval_args!r}"
+        )
+    if args.seeds < 1:
+        raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+    jobs = []
+    for algo in args.algos:
+        for env_id in args.envs:
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
+                common = ["--algo", algo, "--env", env_id]
+                train = [
+                    python,
+                    str(SCRIPTS / "train.py"),
+                    *common,
+                    "--seed",
+                    str(seed),
+                    "-f",
+                    args.log_folder,
+                ]
+                train += ["-uuid", *train_extra]  # -uuid: concurrent runs never race for the same folder id
+                evaluate = [python, str(SCRIPTS / "evaluate.py"), *common, "--seeds", str(seed)]
+                evaluate += [
+                    "-f",
+                    args.log_folder,
+                    "-o",
+                    args.out,
+                    "--n-jobs",
+                    "1",
+                    "--no-progress",
+                    *eval_extra,
+                ]
+                log = Path(args.log_folder) / "sweep_logs" / f"{algo}_{env_id}_seed{seed}.log"
+                jobs.append(
+                    Job(algo, env_id, seed, tuple(train), tuple(evaluate), str(log), tuple(eval_extra))
+                )
+    return jobs
+
+
+def _eval_settings(eval_args: list[str]) -> dict:
+    """The grid options of the evaluate command (to check for finished evaluations)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("_sb3_mpac_evaluate_script", SCRIPTS / "evaluate.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    parsed = module.build_parser().parse_args(["--algo", "x", "--env", "x", *eval_args])
+    return {
+        "levels": parsed.levels,
+        "episodes": parsed.episodes,
+        "parameter": parsed.parameter,
+        "value_range": parsed.range,
+        "label": parsed.label,
+        "load_best": parsed.load_best,
+    }
+
+
+def job_state(job: Job, log_folder: str, out_dir: str) -> tuple[bool, bool]:
+    """``(trained, evaluated)``: a model of the seed exists; every evaluation row of it exists."""
+    from sb3_mpac.evaluation.perturbed import find_trained_runs, missing_episodes
+
+    settings = _eval_settings(list(job.eval_extra))
+    try:
+        runs = find_trained_runs(
+            log_folder, job.algo, job.env_id, [job.seed], settings["load_best"], verbose=False
+        )
+    except ValueError:
+        return False, False
+    label = settings["label"] or job.algo
+    missing = missing_episodes(
+        out_dir,
+        label,
+        runs[0].env_id,
+        job.seed,
+        settings["levels"],
+        settings["episodes"],
+        settings["parameter"],
+        settings["value_range"],
+    )
+    return True, missing == 0
+
+
+def run_job(job: Job, trained: bool) -> tuple[int, float]:
+    """Run a job's commands (train only when not ``trained``), output to its log. Returns (rc, seconds)."""
+    start = time.time()
+    Path(job.log_path).parent.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    with open(job.log_path, "a") as log:
+        commands = [job.eval_cmd] if trained else [job.train_cmd, job.eval_cmd]
+        for cmd in commands:
+            log.write(f"\n$ {shlex.join(cmd)}\n")
+            log.flush()
+            rc = subprocess.call(list(cmd), stdout=log, stderr=subprocess.STDOUT, env=env, cwd=os.getcwd())
+            if rc != 0:
+                log.write(f"\n[sweep] command failed with exit code {rc}\n")
+                return rc, time.time() - start
+    return 0, time.time() - start
+
+
+def _run_local(todo: list[tuple[Job, bool]], n_jobs: int) -> dict[Job, tuple[int, float]]:
+    results = {}
+    with ThreadPoolExecutor(max_workers=max(1, min(n_jobs, len(todo)))) as pool:
+        futures = {pool.submit(run_job, job, trained): job for job, trained in todo}
+        for future in as_completed(futures):
+            job = futures[future]
+            results[job] = future.result()
+            _announce(job, *results[job])
+    return results
+
+
+def _run_ray(todo: list[tuple[Job, bool]], address: str | None) -> dict[Job, tuple[int, float]]:
+    try:
+        import ray
+    except ImportError as e:
+        raise ImportError(
+            "--backend ray needs Ray, an optional extra: pip install 'sb3_mpac[ray]' "
+            "(or pip install 'ray[default]')"
+        ) from e
+    ray.init(address=address, ignore_reinit_error=True)
+    remote = ray.remote(num_cpus=1)(run_job)
+    refs = {remote.remote(job, trained): job for job, trained in todo}
+    results = {}
+    pending = list(refs)
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        job = refs[done[0]]
+        try:
+            results[job] = ray.get(done[0])
+        except Exception as e:  # a worker that died is a failed job, not a failed sweep
+            Path(job.log_path).parent.mkdir(parents=True, exist_ok=True)
+            with open(job.log_path, "a") as log:
+                log.write(f"\n[sweep] ray task failed: {e!r}\n")
+            results[job] = (1, 0.0)
+        _announce(job, *results[job])
+    return results
+
+
+def _announce(job: Job, rc: int, seconds: float) -> None:
+    status = "done" if rc == 0 else f"FAILED (exit {rc}), see {job.log_path}"
+    print(f"[{status}] {job.name} in {seconds:.0f}s", flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    import gymnasium as gym
+
+    import sb3_mpac  # noqa: F401  (registers the envs)
+    from sb3_mpac.envs import RWRL_IDS
+    from sb3_mpac.zoo import register_zoo_algos
+
+    algos = register_zoo_algos()
+    try:
+        unknown = [a for a in args.algos if a not in algos]
+        if unknown:
+            raise ValueError(f"Unknown algo(s) {unknown}; valid: {', '.join(sorted(algos))}")
+        unknown = [e for e in args.envs if e not in gym.envs.registry]
+        if unknown:
+            raise ValueError(f"Unknown env(s) {unknown}; the paper's envs are {', '.join(RWRL_IDS)}")
+        jobs = make_jobs(args)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    todo = []
+    for job in jobs:
+        trained, evaluated = job_state(job, args.log_folder, args.out)
+        if trained and evaluated:
+            print(f"[skip] {job.name}: trained and evaluated already")
+        else:
+            todo.append((job, trained))
+    print(
+        f"{len(jobs)} jobs, {len(jobs) - len(todo)} finished already, {len(todo)} to run ({args.backend})",
+        flush=True,
+    )
+    if args.backend == "ray":
+        try:
+            results = _run_ray(todo, args.address)
+        except ImportError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+    else:
+        results = _run_local(todo, args.n_jobs)
+    failed = [job for job, (rc, _) in results.items() if rc != 0]
+    n_ok = len(results) - len(failed)
+    print(f"\n{n_ok} jobs succeeded, {len(failed)} failed, {len(jobs) - len(todo)} skipped")
+    for job in failed:
+        print(f"  failed: {job.name}: log {job.log_path}")
+    if args.report:
+        cmd = [sys.executable, str(SCRIPTS / "report.py"), args.out, "-o", args.report]
+        print(f"$ {shlex.join(cmd)}", flush=True)
+        if subprocess.call(cmd) != 0:
+            print("report failed (see above)")
+            return 1
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,114 @@
+"""Train with the RL Baselines3 Zoo, with sb3_mpac's algorithms and environments added.
+
+Example::
+
+    python scripts/train.py --algo mpac --env WalkerWalk-RWRL
+    python scripts/train.py --algo dr --env CartpoleSwingup-RWRL --seed 3 -n 100000 --progress
+
+This is ``rl_zoo3.train`` itself (every Zoo flag works: ``-n``, ``--seed``, ``-f``,
+``--eval-freq``, ``-params``, ``--save-freq``, ``--device``, ``--progress``,
+``--tensorboard-log``, ...; output in the Zoo's layout ``logs/<algo>/<env>_<n>/``) after
+three additions:
+
+- ``--algo`` also accepts ``mpac``, ``mpo``, ``crpo``, ``vdsafe``, ``ramu`` and ``dr``
+  (Domain Randomization: ``MPO`` on the env with the uniform perturbation of its test
+  parameter over RAMU's training range, set by ``env_kwargs`` in ``zoo_hyperparams/dr.yml``;
+  note that ``--env-kwargs`` replaces the YAML's ``env_kwargs`` as a whole, as in the Zoo);
+- for those algos the hyperparameters come from ``zoo_hyperparams/<algo>.yml`` unless
+  ``-conf`` is given, and the Zoo's evaluation/checkpoint defaults become the paper's
+  (Table 2: ``--eval-freq 10000 --eval-episodes 3 --save-freq 50000``) unless given;
+- ``--gym-packages sb3_mpac`` is added (registers the RWRL ids; kept in ``args.yml``).
+"""
+
+from __future__ import annotations
+
+import sys
+
+#: Table 2 defaults applied to sb3_mpac algos when the flag is not on the command line
+PAPER_DEFAULTS: tuple[tuple[tuple[str, ...], str], ...] = (
+    (("--eval-freq",), "10000"),
+    (("--eval-episodes",), "3"),
+    (("--save-freq",), "50000"),
+)
+
+
+def _has_flag(argv: list[str], names: tuple[str, ...]) -> bool:
+    return any(arg in names or any(arg.startswith(f"{n}=") for n in names) for arg in argv)
+
+
+def _flag_value(argv: list[str], names: tuple[str, ...]) -> str | None:
+    for i, arg in enumerate(argv):
+        for name in names:
+            if arg == name and i + 1 < len(argv):
+                return argv[i + 1]
+            if arg.startswith(f"{name}="):
+                return arg.split("=", 1)[1]
+    return None
+
+
+def check_env_id(env_id: str) -> None:
+    """Raise ``ValueError`` naming the valid ids when ``env_id`` is not registered."""
+    import gymnasium as gym
+
+    from sb3_mpac.envs import RWRL_IDS
+
+    if env_id not in gym.envs.registry:
+        raise ValueError(
+            f"Unknown env {env_id!r}: the paper's envs are {', '.join(RWRL_IDS)} "
+            "(any registered Gymnasium id works too)"
+        )
+
+
+def zoo_argv(argv: list[str], with_paper_defaults: bool = True) -> list[str]:
+    """
+    The Zoo command line for ``argv``: adds ``-conf``, ``--gym-packages`` and the Table 2
+    evaluation/checkpoint defaults for sb3_mpac algos (never overriding what is given).
+
+    :param argv: command line without the program name
+    :param with_paper_defaults: add the Table 2 ``--eval-freq/--eval-episodes/--save-freq``
+    :return: the command line for ``rl_zoo3.train.train``
+    """
+    from sb3_mpac.zoo import ZOO_ALGO_NAMES, hyperparams_file
+
+    argv = list(argv)
+    algo = _flag_value(argv, ("--algo",))
+    env_id = _flag_value(argv, ("--env",))
+    if env_id is not None:
+        check_env_id(env_id)
+    if algo in ZOO_ALGO_NAMES:
+        if not _has_flag(argv, ("-conf", "--conf-file")):
+            argv += ["-conf", str(hyperparams_file(algo))]
+        if with_paper_defaults:
+            for names, value in PAPER_DEFAULTS:
+                if not _has_flag(argv, names):
+                    argv += [names[0], value]
+    if not _has_flag(argv, ("--gym-packages",)):
+        argv += ["--gym-packages", "sb3_mpac"]
+    return argv
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``rl_zoo3.train.train`` on ``argv`` (default: ``sys.argv[1:]``)."""
+    import rl_zoo3.train
+
+    import sb3_mpac  # noqa: F401  (registers the envs)
+    from sb3_mpac.zoo import register_zoo_algos
+
+    register_zoo_algos()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        new_argv = zoo_argv(argv)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    saved = sys.argv
+    sys.argv = [saved[0] if saved else "train.py", *new_argv]
+    try:
+        rl_zoo3.train.train()
+    finally:
+        sys.argv = saved
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

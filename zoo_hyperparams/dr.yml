@@ -1,0 +1,171 @@
+# Domain Randomization (Tobin et al. 2017): MPO trained on the env whose test parameter is drawn
+# uniformly over RAMU's training range at every reset (facts.md section 2). Only the training env is
+# randomized: the Zoo's evaluation env is nominal. --env-kwargs on the command line replaces env_kwargs.
+#
+# RL Zoo hyperparameter file (scripts/train.py --algo dr reads it); one entry per RWRL id.
+# Override any value from the command line, e.g. -params n_timesteps:50000 batch_size:64
+
+CartpoleSwingup-RWRL:
+  # Table 2 (shared by every method; the same 3 x 256 architecture for all, App. D.3)
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  learning_rate: 3.0e-4        # actor and critic
+  buffer_size: 1000000
+  learning_starts: 10000       # initial environment batch
+  batch_size: 256
+  train_freq: 3000             # environment batch per iteration ...
+  gradient_steps: -1           # ... then as many updates as env steps (1 per step: 3000)
+  gamma: 0.99
+  tau: 0.005                   # target-network EMA
+  n_critics: 2
+  n_action_samples: 20         # MPO: actions per state
+  kl_epsilon: 0.1              # MPO: non-parametric (E-step) KL
+  action_penalty_epsilon: 1.0e-3
+  kl_mean_epsilon: 0.01        # MPO: beta_mu
+  kl_std_epsilon: 1.0e-5       # MPO: beta_Sigma
+  dual_lr: 0.01
+  policy_kwargs: "dict(net_arch=[256, 256, 256])"
+  # MPO's own options
+  use_vector_reward: false
+  reward_risks: 'expectation'
+  robust: false
+  safety: null
+  env_kwargs:
+    perturb_spec:
+      param: 'pole_length'
+      scheduler: 'uniform'
+      min: 0.875
+      max: 1.125
+      period: 1
+
+WalkerWalk-RWRL:
+  # Table 2 (shared by every method; the same 3 x 256 architecture for all, App. D.3)
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  learning_rate: 3.0e-4        # actor and critic
+  buffer_size: 1000000
+  learning_starts: 10000       # initial environment batch
+  batch_size: 256
+  train_freq: 3000             # environment batch per iteration ...
+  gradient_steps: -1           # ... then as many updates as env steps (1 per step: 3000)
+  gamma: 0.99
+  tau: 0.005                   # target-network EMA
+  n_critics: 2
+  n_action_samples: 20         # MPO: actions per state
+  kl_epsilon: 0.1              # MPO: non-parametric (E-step) KL
+  action_penalty_epsilon: 1.0e-3
+  kl_mean_epsilon: 0.01        # MPO: beta_mu
+  kl_std_epsilon: 1.0e-5       # MPO: beta_Sigma
+  dual_lr: 0.01
+  policy_kwargs: "dict(net_arch=[256, 256, 256])"
+  # MPO's own options
+  use_vector_reward: false
+  reward_risks: 'expectation'
+  robust: false
+  safety: null
+  env_kwargs:
+    perturb_spec:
+      param: 'torso_length'
+      scheduler: 'uniform'
+      min: 0.2
+      max: 0.4
+      period: 1
+
+WalkerRun-RWRL:
+  # Table 2 (shared by every method; the same 3 x 256 architecture for all, App. D.3)
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  learning_rate: 3.0e-4        # actor and critic
+  buffer_size: 1000000
+  learning_starts: 10000       # initial environment batch
+  batch_size: 256
+  train_freq: 3000             # environment batch per iteration ...
+  gradient_steps: -1           # ... then as many updates as env steps (1 per step: 3000)
+  gamma: 0.99
+  tau: 0.005                   # target-network EMA
+  n_critics: 2
+  n_action_samples: 20         # MPO: actions per state
+  kl_epsilon: 0.1              # MPO: non-parametric (E-step) KL
+  action_penalty_epsilon: 1.0e-3
+  kl_mean_epsilon: 0.01        # MPO: beta_mu
+  kl_std_epsilon: 1.0e-5       # MPO: beta_Sigma
+  dual_lr: 0.01
+  policy_kwargs: "dict(net_arch=[256, 256, 256])"
+  # MPO's own options
+  use_vector_reward: false
+  reward_risks: 'expectation'
+  robust: false
+  safety: null
+  env_kwargs:
+    perturb_spec:
+      param: 'torso_length'
+      scheduler: 'uniform'
+      min: 0.2
+      max: 0.4
+      period: 1
+
+QuadrupedWalk-RWRL:
+  # Table 2 (shared by every method; the same 3 x 256 architecture for all, App. D.3)
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  learning_rate: 3.0e-4        # actor and critic
+  buffer_size: 1000000
+  learning_starts: 10000       # initial environment batch
+  batch_size: 256
+  train_freq: 3000             # environment batch per iteration ...
+  gradient_steps: -1           # ... then as many updates as env steps (1 per step: 3000)
+  gamma: 0.99
+  tau: 0.005                   # target-network EMA
+  n_critics: 2
+  n_action_samples: 20         # MPO: actions per state
+  kl_epsilon: 0.1              # MPO: non-parametric (E-step) KL
+  action_penalty_epsilon: 1.0e-3
+  kl_mean_epsilon: 0.01        # MPO: beta_mu
+  kl_std_epsilon: 1.0e-5       # MPO: beta_Sigma
+  dual_lr: 0.01
+  policy_kwargs: "dict(net_arch=[256, 256, 256])"
+  # MPO's own options
+  use_vector_reward: false
+  reward_risks: 'expectation'
+  robust: false
+  safety: null
+  env_kwargs:
+    perturb_spec:
+      param: 'torso_density'
+      scheduler: 'uniform'
+      min: 750.0
+      max: 1250.0
+      period: 1
+
+QuadrupedRun-RWRL:
+  # Table 2 (shared by every method; the same 3 x 256 architecture for all, App. D.3)
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  learning_rate: 3.0e-4        # actor and critic
+  buffer_size: 1000000
+  learning_starts: 10000       # initial environment batch
+  batch_size: 256
+  train_freq: 3000             # environment batch per iteration ...
+  gradient_steps: -1           # ... then as many updates as env steps (1 per step: 3000)
+  gamma: 0.99
+  tau: 0.005                   # target-network EMA
+  n_critics: 2
+  n_action_samples: 20         # MPO: actions per state
+  kl_epsilon: 0.1              # MPO: non-parametric (E-step) KL
+  action_penalty_epsilon: 1.0e-3
+  kl_mean_epsilon: 0.01        # MPO: beta_mu
+  kl_std_epsilon: 1.0e-5       # MPO: beta_Sigma
+  dual_lr: 0.01
+  policy_kwargs: "dict(net_arch=[256, 256, 256])"
+  # MPO's own options
+  use_vector_reward: false
+  reward_risks: 'expectation'
+  robust: false
+  safety: null
+  env_kwargs:
+    perturb_spec:
+      param: 'torso_density'
+      scheduler: 'uniform'
+      min: 750.0
+      max: 1250.0
+      period: 1

@@ -1,0 +1,165 @@
+# MPAC (Sec. 4, App. D.4): vector reward with the env's Appendix G CVaR levels, influence weights,
+# risk-aware targets over perturbed next states, CRPO on a risk-averse cost critic.
+#
+# RL Zoo hyperparameter file (scripts/train.py --algo mpac reads it); one entry per RWRL id.
+# Override any value from the command line, e.g. -params n_timesteps:50000 batch_size:64
+
+CartpoleSwingup-RWRL:
+  # Table 2 (shared by every method; the same 3 x 256 architecture for all, App. D.3)
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  learning_rate: 3.0e-4        # actor and critic
+  buffer_size: 1000000
+  learning_starts: 10000       # initial environment batch
+  batch_size: 256
+  train_freq: 3000             # environment batch per iteration ...
+  gradient_steps: -1           # ... then as many updates as env steps (1 per step: 3000)
+  gamma: 0.99
+  tau: 0.005                   # target-network EMA
+  n_critics: 2
+  n_action_samples: 20         # MPO: actions per state
+  kl_epsilon: 0.1              # MPO: non-parametric (E-step) KL
+  action_penalty_epsilon: 1.0e-3
+  kl_mean_epsilon: 0.01        # MPO: beta_mu
+  kl_std_epsilon: 1.0e-5       # MPO: beta_Sigma
+  dual_lr: 0.01
+  policy_kwargs: "dict(net_arch=[256, 256, 256])"
+  # MPAC's own options (App. D.4, Appendix G)
+  use_vector_reward: true
+  reward_risks: null           # null: the env's Appendix G levels (cvar_0.5, cvar_0.3, cvar_0.1)
+  cost_risk: 'cvar_0.1'
+  robust: true
+  n_perturbations: 5
+  perturbation_epsilon: 0.1
+  weighting: 'influence'
+  influence_tau: 0.1
+  safety: 'crpo'
+  cost_limit: 100
+
+WalkerWalk-RWRL:
+  # Table 2 (shared by every method; the same 3 x 256 architecture for all, App. D.3)
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  learning_rate: 3.0e-4        # actor and critic
+  buffer_size: 1000000
+  learning_starts: 10000       # initial environment batch
+  batch_size: 256
+  train_freq: 3000             # environment batch per iteration ...
+  gradient_steps: -1           # ... then as many updates as env steps (1 per step: 3000)
+  gamma: 0.99
+  tau: 0.005                   # target-network EMA
+  n_critics: 2
+  n_action_samples: 20         # MPO: actions per state
+  kl_epsilon: 0.1              # MPO: non-parametric (E-step) KL
+  action_penalty_epsilon: 1.0e-3
+  kl_mean_epsilon: 0.01        # MPO: beta_mu
+  kl_std_epsilon: 1.0e-5       # MPO: beta_Sigma
+  dual_lr: 0.01
+  policy_kwargs: "dict(net_arch=[256, 256, 256])"
+  # MPAC's own options (App. D.4, Appendix G)
+  use_vector_reward: true
+  reward_risks: null           # null: the env's Appendix G levels (cvar_0.5, cvar_0.3, cvar_0.1)
+  cost_risk: 'cvar_0.1'
+  robust: true
+  n_perturbations: 5
+  perturbation_epsilon: 0.1
+  weighting: 'influence'
+  influence_tau: 0.1
+  safety: 'crpo'
+  cost_limit: 100
+
+WalkerRun-RWRL:
+  # Table 2 (shared by every method; the same 3 x 256 architecture for all, App. D.3)
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  learning_rate: 3.0e-4        # actor and critic
+  buffer_size: 1000000
+  learning_starts: 10000       # initial environment batch
+  batch_size: 256
+  train_freq: 3000             # environment batch per iteration ...
+  gradient_steps: -1           # ... then as many updates as env steps (1 per step: 3000)
+  gamma: 0.99
+  tau: 0.005                   # target-network EMA
+  n_critics: 2
+  n_action_samples: 20         # MPO: actions per state
+  kl_epsilon: 0.1              # MPO: non-parametric (E-step) KL
+  action_penalty_epsilon: 1.0e-3
+  kl_mean_epsilon: 0.01        # MPO: beta_mu
+  kl_std_epsilon: 1.0e-5       # MPO: beta_Sigma
+  dual_lr: 0.01
+  policy_kwargs: "dict(net_arch=[256, 256, 256])"
+  # MPAC's own options (App. D.4, Appendix G)
+  use_vector_reward: true
+  reward_risks: null           # null: the env's Appendix G levels (cvar_0.5, cvar_0.3, cvar_0.1)
+  cost_risk: 'cvar_0.1'
+  robust: true
+  n_perturbations: 5
+  perturbation_epsilon: 0.1
+  weighting: 'influence'
+  influence_tau: 0.1
+  safety: 'crpo'
+  cost_limit: 100
+
+QuadrupedWalk-RWRL:
+  # Table 2 (shared by every method; the same 3 x 256 architecture for all, App. D.3)
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  learning_rate: 3.0e-4        # actor and critic
+  buffer_size: 1000000
+  learning_starts: 10000       # initial environment batch
+  batch_size: 256
+  train_freq: 3000             # environment batch per iteration ...
+  gradient_steps: -1           # ... then as many updates as env steps (1 per step: 3000)
+  gamma: 0.99
+  tau: 0.005                   # target-network EMA
+  n_critics: 2
+  n_action_samples: 20         # MPO: actions per state
+  kl_epsilon: 0.1              # MPO: non-parametric (E-step) KL
+  action_penalty_epsilon: 1.0e-3
+  kl_mean_epsilon: 0.01        # MPO: beta_mu
+  kl_std_epsilon: 1.0e-5       # MPO: beta_Sigma
+  dual_lr: 0.01
+  policy_kwargs: "dict(net_arch=[256, 256, 256])"
+  # MPAC's own options (App. D.4, Appendix G)
+  use_vector_reward: true
+  reward_risks: null           # null: the env's Appendix G levels (cvar_0.5, cvar_0.3, cvar_0.1)
+  cost_risk: 'cvar_0.1'
+  robust: true
+  n_perturbations: 5
+  perturbation_epsilon: 0.1
+  weighting: 'influence'
+  influence_tau: 0.1
+  safety: 'crpo'
+  cost_limit: 100
+
+QuadrupedRun-RWRL:
+  # Table 2 (shared by every method; the same 3 x 256 architecture for all, App. D.3)
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  learning_rate: 3.0e-4        # actor and critic
+  buffer_size: 1000000
+  learning_starts: 10000       # initial environment batch
+  batch_size: 256
+  train_freq: 3000             # environment batch per iteration ...
+  gradient_steps: -1           # ... then as many updates as env steps (1 per step: 3000)
+  gamma: 0.99
+  tau: 0.005                   # target-network EMA
+  n_critics: 2
+  n_action_samples: 20         # MPO: actions per state
+  kl_epsilon: 0.1              # MPO: non-parametric (E-step) KL
+  action_penalty_epsilon: 1.0e-3
+  kl_mean_epsilon: 0.01        # MPO: beta_mu
+  kl_std_epsilon: 1.0e-5       # MPO: beta_Sigma
+  dual_lr: 0.01
+  policy_kwargs: "dict(net_arch=[256, 256, 256])"
+  # MPAC's own options (App. D.4, Appendix G)
+  use_vector_reward: true
+  reward_risks: null           # null: the env's Appendix G levels (cvar_0.5, cvar_0.3, cvar_0.1)
+  cost_risk: 'cvar_0.1'
+  robust: true
+  n_perturbations: 5
+  perturbation_epsilon: 0.1
+  weighting: 'influence'
+  influence_tau: 0.1
+  safety: 'crpo'
+  cost_limit: 100
