@@ -4,8 +4,16 @@ Importing the package registers the Real-World RL Suite environments with Gymnas
 (``gymnasium.make("WalkerWalk-RWRL")``) and exposes the algorithms.
 """
 
-from sb3_mpac import envs  # noqa: F401  (registers the RWRL ids)
-from sb3_mpac.mpac import CRPO, MPAC, MPO, RAMU, VDSafe
+import os
+import sys
+
+# Headless Linux (no X display): pick MuJoCo's EGL backend before dm_control is imported, so that
+# importing the package does not warn about GLFW. An explicit MUJOCO_GL always wins.
+if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
+from sb3_mpac import envs  # noqa: E402, F401  (registers the RWRL ids)
+from sb3_mpac.mpac import CRPO, MPAC, MPO, RAMU, VDSafe  # noqa: E402
 
 __all__ = ["CRPO", "MPAC", "MPO", "RAMU", "VDSafe"]
 
