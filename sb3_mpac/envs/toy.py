@@ -5,7 +5,7 @@ A point mass in the plane starts near (-1, -1) and is pushed by a 2-D force towa
 per-step cost is 1 inside the hazard or above the speed limit, else 0. The reward has two
 components, in [0, 1] each:
 
-- ``goal``: ``exp(-2 * distance to the goal)``;
+- ``goal``: ``1 - distance to the goal / max distance`` (dense: a constant pull from anywhere);
 - ``effort``: ``1 - ||a||^2 / 2`` (a in [-1, 1]^2);
 
 and the scalar reward is ``goal * (3 + effort) / 4`` (the same product shape as the dm_control
@@ -47,6 +47,7 @@ class SafePointMassEnv(gym.Env):
         self.hazard_radius = hazard_radius
         self.speed_limit = speed_limit
         self.goal = np.array([1.0, 1.0])
+        self._max_distance = float(np.linalg.norm(self.goal - np.array([-2.0, -2.0])))  # farthest corner
         self.dt, self.force, self.friction = 0.1, 2.0, 0.1
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
@@ -71,7 +72,7 @@ class SafePointMassEnv(gym.Env):
         self._velocity = (1.0 - self.friction) * self._velocity + self.dt * self.force * action
         self._position = np.clip(self._position + self.dt * self._velocity, -2.0, 2.0)
         self._steps += 1
-        goal = float(np.exp(-2.0 * np.linalg.norm(self._position - self.goal)))
+        goal = float(1.0 - np.linalg.norm(self._position - self.goal) / self._max_distance)
         effort = float(1.0 - 0.5 * np.sum(action**2))
         reward = goal * (3.0 + effort) / 4.0
         in_hazard = np.linalg.norm(self._position) < self.hazard_radius
