@@ -7,10 +7,10 @@ Example::
     python scripts/sweep.py ... --backend ray --address auto     # pip install 'sb3_mpac[ray]'
 
 One job = ``scripts/train.py --algo A --env E --seed S -uuid`` (skipped when a model of that
-seed is already in the log folder) then ``scripts/evaluate.py`` for that seed (resumes).
-A job whose model and evaluation rows all exist is skipped without starting anything, so a
-rerun only does what is missing. Each job writes its output to
-``<log folder>/sweep_logs/<algo>_<env>_seed<S>.log``; a failed job is reported with that
+seed is already in the log folder) then ``scripts/evaluate.py`` for that seed (resumes), both
+in one fresh Python process. A job whose model and evaluation rows all exist is skipped
+without starting anything, so a rerun only does what is missing. Each job writes its output
+to ``<log folder>/sweep_logs/<algo>_<env>_seed<S>.log``; a failed job is reported with that
 path and the others go on (exit code 1 at the end if any failed).
 
 Locally, jobs run as subprocesses, ``--n-jobs`` at a time (default: the number of cores).
@@ -22,6 +22,8 @@ shared file system), as the jobs read and write them directly.
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import json
 import os
 import shlex
 import subprocess
@@ -30,25 +32,31 @@ import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 SCRIPTS = Path(__file__).resolve().parent
 
 
 @dataclass(frozen=True)
 class Job:
-    """One (algo, env, seed) of the grid and the commands that make it."""
+    """One (algo, env, seed) of the grid: the arguments of its train.py and evaluate.py runs."""
 
     algo: str
     env_id: str
     seed: int
-    train_cmd: tuple[str, ...]
-    eval_cmd: tuple[str, ...]
+    train_args: tuple[str, ...]
+    eval_args: tuple[str, ...]
     log_path: str
     eval_extra: tuple[str, ...] = ()
 
     @property
     def name(self) -> str:
         return f"{self.algo}/{self.env_id}/seed {self.seed}"
+
+    def commands(self, trained: bool) -> list[list[str]]:
+        """The equivalent command lines (what the log shows; the job runs them in one process)."""
+        evaluate = ["python", "scripts/evaluate.py", *self.eval_args]
+        return [evaluate] if trained else [["python", "scripts/train.py", *self.train_args], evaluate]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -82,8 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def make_jobs(args: argparse.Namespace) -> list[Job]:
-    """The grid, with each job's train and evaluate command lines."""
-    python = sys.executable
+    """The grid, with each job's train and evaluate arguments."""
     train_extra = shlex.split(args.train_args)
     eval_extra = shlex.split(args.eval_args)
     if any(flag in train_extra for flag in ("--algo", "--env", "--seed", "-f", "--log-folder")):
@@ -101,27 +108,10 @@ def make_jobs(args: argparse.Namespace) -> list[Job]:
         for env_id in args.envs:
             for seed in range(args.first_seed, args.first_seed + args.seeds):
                 common = ["--algo", algo, "--env", env_id]
-                train = [
-                    python,
-                    str(SCRIPTS / "train.py"),
-                    *common,
-                    "--seed",
-                    str(seed),
-                    "-f",
-                    args.log_folder,
-                ]
-                train += ["-uuid", *train_extra]  # -uuid: concurrent runs never race for the same folder id
-                evaluate = [python, str(SCRIPTS / "evaluate.py"), *common, "--seeds", str(seed)]
-                evaluate += [
-                    "-f",
-                    args.log_folder,
-                    "-o",
-                    args.out,
-                    "--n-jobs",
-                    "1",
-                    "--no-progress",
-                    *eval_extra,
-                ]
+                # -uuid: concurrent runs never race for the same folder id
+                train = [*common, "--seed", str(seed), "-f", args.log_folder, "-uuid", *train_extra]
+                evaluate = [*common, "--seeds", str(seed), "-f", args.log_folder, "-o", args.out]
+                evaluate += ["--n-jobs", "1", "--no-progress", *eval_extra]
                 log = Path(args.log_folder) / "sweep_logs" / f"{algo}_{env_id}_seed{seed}.log"
                 jobs.append(
                     Job(algo, env_id, seed, tuple(train), tuple(evaluate), str(log), tuple(eval_extra))
@@ -129,14 +119,26 @@ def make_jobs(args: argparse.Namespace) -> list[Job]:
     return jobs
 
 
+def _load_script(name: str) -> Any:
+    spec = importlib.util.spec_from_file_location(f"_sb3_mpac_{name}_script", SCRIPTS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def _run_job_here(spec: dict[str, list[str] | None]) -> int:
+    """The body of one job's process: train (unless None), then evaluate; the first failure's code."""
+    if spec.get("train") is not None:
+        rc = _load_script("train").main(spec["train"])
+        if rc:
+            return rc
+    return _load_script("evaluate").main(spec["evaluate"])
+
+
 def _eval_settings(eval_args: list[str]) -> dict:
     """The grid options of the evaluate command (to check for finished evaluations)."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("_sb3_mpac_evaluate_script", SCRIPTS / "evaluate.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    parsed = module.build_parser().parse_args(["--algo", "x", "--env", "x", *eval_args])
+    parsed = _load_script("evaluate").build_parser().parse_args(["--algo", "x", "--env", "x", *eval_args])
     return {
         "levels": parsed.levels,
         "episodes": parsed.episodes,
@@ -159,34 +161,42 @@ def job_state(job: Job, log_folder: str, out_dir: str) -> tuple[bool, bool]:
     except ValueError:
         return False, False
     label = settings["label"] or job.algo
-    missing = missing_episodes(
-        out_dir,
-        label,
-        runs[0].env_id,
-        job.seed,
-        settings["levels"],
-        settings["episodes"],
-        settings["parameter"],
-        settings["value_range"],
-    )
+    try:
+        missing = missing_episodes(
+            out_dir,
+            label,
+            runs[0].env_id,
+            job.seed,
+            settings["levels"],
+            settings["episodes"],
+            settings["parameter"],
+            settings["value_range"],
+        )
+    except ValueError:  # an unreadable results CSV: let the job run and report it in its log
+        return True, False
     return True, missing == 0
 
 
 def run_job(job: Job, trained: bool) -> tuple[int, float]:
-    """Run a job's commands (train only when not ``trained``), output to its log. Returns (rc, seconds)."""
+    """
+    Run a job (train only when not ``trained``, then evaluate) in one fresh Python process,
+    its output appended to the job's log.
+
+    :return: ``(exit code, seconds)``
+    """
     start = time.time()
     Path(job.log_path).parent.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    spec = {"train": None if trained else list(job.train_args), "evaluate": list(job.eval_args)}
     with open(job.log_path, "a") as log:
-        commands = [job.eval_cmd] if trained else [job.train_cmd, job.eval_cmd]
-        for cmd in commands:
-            log.write(f"\n$ {shlex.join(cmd)}\n")
-            log.flush()
-            rc = subprocess.call(list(cmd), stdout=log, stderr=subprocess.STDOUT, env=env, cwd=os.getcwd())
-            if rc != 0:
-                log.write(f"\n[sweep] command failed with exit code {rc}\n")
-                return rc, time.time() - start
-    return 0, time.time() - start
+        for cmd in job.commands(trained):
+            log.write(f"$ {shlex.join(cmd)}\n")
+        log.flush()
+        cmd = [sys.executable, str(SCRIPTS / "sweep.py"), "--run-job", json.dumps(spec)]
+        rc = subprocess.call(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=os.getcwd())
+        if rc != 0:
+            log.write(f"\n[sweep] job failed with exit code {rc}\n")
+    return rc, time.time() - start
 
 
 def _run_local(todo: list[tuple[Job, bool]], n_jobs: int) -> dict[Job, tuple[int, float]]:
@@ -233,6 +243,9 @@ def _announce(job: Job, rc: int, seconds: float) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["--run-job"]:  # inside one job's process (see run_job)
+        return _run_job_here(json.loads(argv[1]))
     args = build_parser().parse_args(argv)
     import gymnasium as gym
 
@@ -277,11 +290,16 @@ def main(argv: list[str] | None = None) -> int:
     for job in failed:
         print(f"  failed: {job.name}: log {job.log_path}")
     if args.report:
-        cmd = [sys.executable, str(SCRIPTS / "report.py"), args.out, "-o", args.report]
-        print(f"$ {shlex.join(cmd)}", flush=True)
-        if subprocess.call(cmd) != 0:
-            print("report failed (see above)")
+        from sb3_mpac.evaluation.report import make_report
+
+        print(f"Report of {args.out} into {args.report}:", flush=True)
+        try:
+            out = make_report(args.out, args.report)
+        except ValueError as e:
+            print(f"report failed: {e}")
             return 1
+        print(out["markdown"])
+        print(f"Report written to {args.report}/ (report.md, table1.md, figures)")
     return 1 if failed else 0
 
 

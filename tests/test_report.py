@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import importlib.util
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -173,6 +174,7 @@ def test_zero_reference_cost_is_reported_not_divided(results, tmp_path):
 def test_report_script(results, tmp_path, capsys):
     spec = importlib.util.spec_from_file_location("report_script", ROOT / "scripts" / "report.py")
     script = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = script
     spec.loader.exec_module(script)
     assert script.main([str(results), "-o", str(tmp_path / "rep"), "--reps", "50"]) == 0
     printed = capsys.readouterr().out
