@@ -141,12 +141,9 @@ def perturbation_values(
 
 
 # --------------------------------------------------------------------------- finding runs
-def _run_number(name: str, env_id: str) -> tuple[int, str] | None:
-    """``<env>_<n>`` or ``<env>_<n>_<uuid>`` (Zoo's ``-uuid``) -> (n, suffix)."""
-    match = re.fullmatch(re.escape(env_id) + r"_(\d+)(_.+)?", name)
-    if match is None:
-        return None
-    return int(match.group(1)), match.group(2) or ""
+def _is_run_folder(name: str, env_id: str) -> bool:
+    """``<env>_<n>`` or ``<env>_<n>_<uuid>`` (the Zoo's ``-uuid``)."""
+    return re.fullmatch(re.escape(env_id) + r"_(\d+)(_.+)?", name) is not None
 
 
 def _load_yaml(path: str) -> dict[str, Any]:
@@ -190,8 +187,8 @@ def find_trained_runs(
             f"No folder {algo_dir} (algo {algo!r} was never trained in {log_folder!r}); "
             f"algos found there: {present or 'none'}"
         )
-    found: dict[int, tuple[tuple[int, str], TrainedRun]] = {}
-    folders = sorted(p for p in algo_dir.iterdir() if p.is_dir() and _run_number(p.name, env_id) is not None)
+    found: dict[int, tuple[tuple[float, str], TrainedRun]] = {}
+    folders = sorted(p for p in algo_dir.iterdir() if p.is_dir() and _is_run_folder(p.name, env_id))
     for run_dir in folders:
         model_path = run_dir / ("best_model.zip" if load_best else f"{env_id}.zip")
         args_path = run_dir / env_id / "args.yml"
@@ -215,7 +212,7 @@ def find_trained_runs(
         env_kwargs.update(args.get("env_kwargs") or {})
         env_kwargs.pop("perturb_spec", None)  # DR's training perturbation is replaced by the test value
         run = TrainedRun(algo, label or algo, env_id, seed, str(run_dir), str(model_path), env_kwargs)
-        order = _run_number(run_dir.name, env_id)
+        order = (model_path.stat().st_mtime, run_dir.name)  # newest model wins (also for -uuid folders)
         if seed in found:
             older, newer = sorted([found[seed], (order, run)], key=lambda item: item[0])
             if verbose:

@@ -5,6 +5,8 @@ Statistics follow Agarwal et al. (2021) through ``rliable``:
 - A *cell* is one (method, env, training seed, perturbation value): the mean over its
   deterministic episodes of the return and the cost, and the fraction of its episodes with
   ``cost <= budget``.
+  The flag is recomputed from the cost with the report's budget (``--cost-limit``, default
+  100 like evaluate's), not read from the CSV's ``safe`` column.
 - Normalization (Table 1): each cell's return and cost are divided by the reference
   method's (MPO's) mean over seeds on the *same env and perturbation value*. A missing
   reference raises ``ValueError``; a reference mean of 0 leaves that value's normalized
