@@ -1,6 +1,7 @@
 """The baselines are MPAC configurations; each learns on the toy env and on CartpoleSwingup-RWRL."""
 
 import gymnasium as gym
+import numpy as np
 import pytest
 import torch as th
 
@@ -73,7 +74,10 @@ def test_learns_on_cartpole_swingup_rwrl(cls):
     assert model.critic.n_heads == expected_heads
     if cls is MPAC:
         assert model.component_risks == ["cvar_0.5", "cvar_0.3", "cvar_0.1"]  # the env's Appendix G levels
-        assert model.replay_buffer.costs[:150].sum() >= 0
+        # Stored costs are the slider_pos flags of the next states: 1 exactly where |x'| >= 2c = 0.6
+        buffer = model.replay_buffer
+        cart_next = buffer.next_observations[:150, 0, 0]
+        assert np.array_equal(buffer.costs[:150, 0], (np.abs(cart_next) >= 0.6).astype(np.float32))
         assert model.replay_buffer.vector_rewards[:150].std() > 0
 
 
