@@ -1,3 +1,4 @@
+#!/usr/bin/env bash
 . "$(dirname "$0")/setup_env.sh"
 # The small default job: the paper's whole loop (train -> perturbed evaluation -> rliable report)
 # at laptop size. MPAC and MPO train briefly (10k steps, 64x64 networks, 2,000 updates) on
