@@ -10,6 +10,7 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import polyak_update, safe_mean
+from torch.autograd.profiler import record_function
 
 from sb3_mpac.common.buffers import MultiObjectiveReplayBuffer, MultiObjectiveReplayBufferSamples
 from sb3_mpac.common.influence import composite_q, fixed_weights, influence_weights, per_head_action_grads
@@ -392,7 +393,8 @@ class MPAC(OffPolicyAlgorithm):
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
         total = None
         for _ in range(gradient_steps):
-            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            with record_function("mpac/sample"):
+                data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
             stats = self._update(data)
             total = stats if total is None else total + stats
         self._n_updates += gradient_steps
@@ -404,14 +406,23 @@ class MPAC(OffPolicyAlgorithm):
                 self.logger.record(f"train/{name}", value)
 
     def _update(self, data: MultiObjectiveReplayBufferSamples) -> th.Tensor:
-        """One gradient update (Algorithm 1, lines 3-8); returns its statistics as one tensor."""
-        obs = self.policy.obs_features(data.observations)
-        next_obs = self.policy.obs_features(data.next_observations)
+        """
+        One gradient update (Algorithm 1, lines 3-8); returns its statistics as one tensor.
+
+        The phases are marked with ``record_function`` ranges ``mpac/<phase>`` (sample, targets,
+        critic_step, influence, e_step, safety, m_step, ema) for ``torch.profiler`` and
+        ``scripts/benchmark.py``.
+        """
+        with record_function("mpac/sample"):
+            obs = self.policy.obs_features(data.observations)
+            next_obs = self.policy.obs_features(data.next_observations)
         critic_losses = self._critic_step(obs, data, next_obs)
-        phi = self._component_weights(obs)
+        with record_function("mpac/influence"):
+            phi = self._component_weights(obs)
         policy_stats = self._policy_step(obs, phi)
-        polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
-        polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
+        with record_function("mpac/ema"):
+            polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+            polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
         return th.cat([critic_losses.sum().view(1), critic_losses.detach(), policy_stats, phi.mean(dim=1)])
 
     def _critic_step(
@@ -419,7 +430,7 @@ class MPAC(OffPolicyAlgorithm):
     ) -> th.Tensor:
         """Risk-aware TD targets (Eq. 7, 8, 29) for all heads and one critic step; per-head losses (H,)."""
         batch = obs.shape[0]
-        with th.no_grad():
+        with th.no_grad(), record_function("mpac/targets"):
             if self.robust:
                 n, eps = self.n_perturbations, self.perturbation_epsilon
                 next_states = perturb_next_states(obs, next_obs, n, eps)  # (n, B, d)
@@ -432,11 +443,12 @@ class MPAC(OffPolicyAlgorithm):
             rho = risk_aggregate(q_next, self._risk_weights, self._higher_is_worse)  # (H, B)
             rewards = th.cat([data.vector_rewards, data.costs], dim=1).T  # (H, B)
             targets = rewards + self.gamma * (1.0 - data.dones.T) * rho
-        q = self.critic.heads(obs, data.actions)  # (H, n_critics, B)
-        head_losses = 0.5 * (q - targets.unsqueeze(1)).pow(2).mean(dim=2).sum(dim=1)
-        self.critic.optimizer.zero_grad(set_to_none=True)
-        head_losses.sum().backward()
-        self.critic.optimizer.step()
+        with record_function("mpac/critic_step"):
+            q = self.critic.heads(obs, data.actions)  # (H, n_critics, B)
+            head_losses = 0.5 * (q - targets.unsqueeze(1)).pow(2).mean(dim=2).sum(dim=1)
+            self.critic.optimizer.zero_grad(set_to_none=True)
+            head_losses.sum().backward()
+            self.critic.optimizer.step()
         return head_losses.detach()
 
     def _component_weights(self, obs: th.Tensor) -> th.Tensor:
@@ -462,12 +474,13 @@ class MPAC(OffPolicyAlgorithm):
     def _policy_step(self, obs: th.Tensor, phi: th.Tensor) -> th.Tensor:
         """E-step on the composite (or safe) objective and the M-step with KL duals (App. D.4)."""
         batch, n_actions = obs.shape[0], self.n_action_samples
-        with th.no_grad():
+        with th.no_grad(), record_function("mpac/e_step"):
             mean_t, std_t = self.actor_target(obs)
             actions = mean_t + std_t * th.randn((n_actions, *mean_t.shape), device=obs.device)  # (N, B, A)
             q = self.critic_target.heads(obs, actions.reshape(n_actions * batch, -1))
             q = self._twin_reduce(q).view(-1, n_actions, batch)  # (H, N, B)
             q_reward, q_cost = composite_q(q[:-1], phi), q[-1]  # Eq. 11; (N, B) each
+        with th.no_grad(), record_function("mpac/safety"):
             cost_estimate = q_cost.mean()
             safety_stat = []
             if self.safety == "crpo":
@@ -480,6 +493,7 @@ class MPAC(OffPolicyAlgorithm):
                 safety_stat = [multiplier]
             else:
                 objective = q_reward
+        with th.no_grad(), record_function("mpac/e_step"):
             self.temperature.copy_(solve_temperature(objective, self.kl_epsilon, self.temperature))
             weights = e_step_weights(objective, self.temperature)
             penalty = action_penalty(actions, *self._action_bounds)  # the actor works in the normalized box
@@ -488,24 +502,25 @@ class MPAC(OffPolicyAlgorithm):
             )
             weights_penalty = e_step_weights(penalty, self.temperature_penalty)
 
-        mean, std = self.actor(obs)
-        # Both E-steps' weights in one decoupled weighted-likelihood fit (App. D.4)
-        nll = mstep_nll(actions, weights + weights_penalty, mean, std, mean_t, std_t)
-        kl_mean, kl_std = decoupled_kl(mean_t, std_t, mean, std)  # (B, A), per-dimension constraints
-        actor_loss = nll + kl_penalty(self.raw_dual_kl_mean, kl_mean)
-        actor_loss = actor_loss + kl_penalty(self.raw_dual_kl_std, kl_std)
-        dual_loss = kl_dual_loss(self.raw_dual_kl_mean, kl_mean, self.kl_mean_epsilon) + kl_dual_loss(
-            self.raw_dual_kl_std, kl_std, self.kl_std_epsilon
-        )
-        self.actor.optimizer.zero_grad(set_to_none=True)
-        self.dual_optimizer.zero_grad(set_to_none=True)
-        (actor_loss + dual_loss).backward()
-        self.actor.optimizer.step()
-        self.dual_optimizer.step()
-        if self.safety == "lagrangian":
-            self.lagrange_optimizer.zero_grad(set_to_none=True)
-            multiplier_loss(self.raw_lagrange_multiplier, cost_estimate, self.cost_budget).backward()
-            self.lagrange_optimizer.step()
+        with record_function("mpac/m_step"):
+            mean, std = self.actor(obs)
+            # Both E-steps' weights in one decoupled weighted-likelihood fit (App. D.4)
+            nll = mstep_nll(actions, weights + weights_penalty, mean, std, mean_t, std_t)
+            kl_mean, kl_std = decoupled_kl(mean_t, std_t, mean, std)  # (B, A), per-dimension constraints
+            actor_loss = nll + kl_penalty(self.raw_dual_kl_mean, kl_mean)
+            actor_loss = actor_loss + kl_penalty(self.raw_dual_kl_std, kl_std)
+            dual_loss = kl_dual_loss(self.raw_dual_kl_mean, kl_mean, self.kl_mean_epsilon) + kl_dual_loss(
+                self.raw_dual_kl_std, kl_std, self.kl_std_epsilon
+            )
+            self.actor.optimizer.zero_grad(set_to_none=True)
+            self.dual_optimizer.zero_grad(set_to_none=True)
+            (actor_loss + dual_loss).backward()
+            self.actor.optimizer.step()
+            self.dual_optimizer.step()
+            if self.safety == "lagrangian":
+                self.lagrange_optimizer.zero_grad(set_to_none=True)
+                multiplier_loss(self.raw_lagrange_multiplier, cost_estimate, self.cost_budget).backward()
+                self.lagrange_optimizer.step()
         scalars = [
             actor_loss.detach(),
             self.temperature,
