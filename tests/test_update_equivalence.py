@@ -293,8 +293,11 @@ def run_and_compare(model: MPAC, n_updates: int = 2) -> list[dict[str, float]]:
     return all_stats
 
 
-def test_mpac_update_matches_reference():
+@pytest.mark.parametrize("chunk_rows", [None, 16, 5])
+def test_mpac_update_matches_reference(chunk_rows):
     model = make_model()
+    if chunk_rows is not None:  # no-grad critic calls in chunks (targets: 48 rows, E-step: 64 rows)
+        model.critic.max_chunk_rows = model.critic_target.max_chunk_rows = chunk_rows
     before = copy.deepcopy(model.policy.state_dict())
     stats = run_and_compare(model)
     assert model.robust and model.weighting == "influence"

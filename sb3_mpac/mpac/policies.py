@@ -144,7 +144,15 @@ class EnsembleCritic(nn.Module):
     :param n_heads: Number of heads H (m reward heads, cost head last)
     :param n_critics: Twins per head
     :param net_arch: Hidden layer widths
+
+    Without autograd (targets, E-step) large inputs are evaluated in chunks of at most
+    ``max_chunk_rows`` rows per member, with in-place activations: the activations of a chunk stay in
+    the CPU caches and no large buffer is allocated (and page-faulted) per layer. Every row is
+    computed exactly as in one call; only the matmul blocking may differ (float rounding).
     """
+
+    #: Rows per member of one no-grad chunk (E x rows x 256 floats = 4 MiB for E = 8, rows = 512)
+    max_chunk_rows: int = 512
 
     def __init__(self, obs_dim: int, action_dim: int, n_heads: int, n_critics: int, net_arch: list[int]):
         super().__init__()
@@ -174,6 +182,22 @@ class EnsembleCritic(nn.Module):
         :return: Q-values ``(E', K * B)``
         """
         n = self.n_members if n_members is None else n_members
+        rows = actions.shape[-2]
+        if th.is_grad_enabled() or obs.dim() != 2 or actions.dim() != 2 or rows <= self.max_chunk_rows:
+            return self._forward(obs, actions, n)
+        batch = obs.shape[0]
+        if rows == batch:  # ordinary pairs: split states and actions together
+            pairs = zip(obs.split(self.max_chunk_rows), actions.split(self.max_chunk_rows), strict=True)
+        elif rows % batch == 0:  # K action batches per state: split whole action batches
+            step = max(1, self.max_chunk_rows // batch) * batch
+            pairs = ((obs, chunk) for chunk in actions.split(step))
+        else:
+            raise ValueError(f"{rows} action rows cannot be paired with {batch} observations")
+        return th.cat([self._forward(o, a, n) for o, a in pairs], dim=1)
+
+    def _forward(self, obs: th.Tensor, actions: th.Tensor, n: int) -> th.Tensor:
+        """One call of the ensemble on all rows (see :meth:`forward`)."""
+        inplace = not th.is_grad_enabled()  # no autograd: activations may overwrite their input
         h_obs = ensemble_matmul(obs, self.first_obs[:n]) + self.first_bias[:n]
         h_act = ensemble_matmul(actions, self.first_act[:n])
         batch, rows = h_obs.shape[1], h_act.shape[1]
@@ -183,9 +207,10 @@ class EnsembleCritic(nn.Module):
             h = (h_act.view(n, rows // batch, batch, -1) + h_obs.unsqueeze(1)).view(n, rows, -1)
         else:
             h = h_act + h_obs
-        h = th.tanh(self.first_norm(h, n))
+        h = self.first_norm(h, n)
+        h = h.tanh_() if inplace else th.tanh(h)
         for layer in self.hidden:
-            h = F.elu(layer(h, n))
+            h = F.elu(layer(h, n), inplace=inplace)
         return self.out(h, n).squeeze(-1)
 
     def heads(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
