@@ -14,6 +14,7 @@ update and would hide a wrongly scaled gradient; one Adam case checks the optimi
 
 import copy
 import math
+import traceback
 
 import numpy as np
 import pytest
@@ -21,6 +22,7 @@ import torch as th
 import torch.nn.functional as F
 from scipy.optimize import minimize_scalar
 from stable_baselines3.common.logger import configure
+from torch.utils._python_dispatch import TorchDispatchMode
 
 from sb3_mpac.envs.toy import SafePointMassEnv
 from sb3_mpac.mpac import MPAC
@@ -321,3 +323,38 @@ def test_crpo_modes_match_reference(cost_limit, mode):
 
 def test_fixed_weights_without_perturbations_match_reference():
     run_and_compare(make_model(weighting="fixed", robust=False, cost_bias=5.0, cost_limit=0.0))
+
+
+class HostReads(TorchDispatchMode):
+    """
+    Collects the ops that read tensor values back to the host (a device sync on an accelerator).
+
+    Reads made by ``torch.optim`` are skipped: Adam reads its step counter, which lives on the CPU
+    also when the parameters are on a GPU (not ``capturable``), so that read is no device sync.
+    """
+
+    SYNCING = ("_local_scalar_dense", "is_nonzero", "nonzero", "masked_select", "item")
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.reads: list[str] = []
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):  # noqa: ANN001
+        if func.__name__.split(".")[0] in self.SYNCING:
+            in_optimizer = any("torch/optim/" in frame.filename for frame in traceback.extract_stack())
+            if not in_optimizer:
+                self.reads.append(func.__name__)
+        return func(*args, **(kwargs or {}))
+
+
+@pytest.mark.parametrize("safety", ["crpo", "lagrangian", None])
+def test_update_reads_nothing_back_to_the_host(safety):
+    model = make_model(safety=safety)
+    data = model.replay_buffer.sample(BATCH)
+    with HostReads() as mode:
+        model._update(data)
+    assert mode.reads == []
+    # The detector works: an explicit .item() is seen
+    with HostReads() as mode:
+        data.costs.sum().item()
+    assert mode.reads == ["_local_scalar_dense.default"]

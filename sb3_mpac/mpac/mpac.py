@@ -355,8 +355,6 @@ class MPAC(OffPolicyAlgorithm):
         specs = [*self.component_risks, self.cost_risk]
         self._risk_weights = risk_weights(specs, n_samples, device=device)
         self._higher_is_worse = th.tensor([False] * m + [True], device=device)
-        # Bounds of the normalized action space, as device tensors (no host copies in the update)
-        self._action_bounds = (-th.ones(action_dim, device=device), th.ones(action_dim, device=device))
         if self.robust:
             check_epsilon(self.perturbation_epsilon, self.observation_space.shape[0])
         self._fixed_phi = None
@@ -496,7 +494,9 @@ class MPAC(OffPolicyAlgorithm):
         with th.no_grad(), record_function("mpac/e_step"):
             self.temperature.copy_(solve_temperature(objective, self.kl_epsilon, self.temperature))
             weights = e_step_weights(objective, self.temperature)
-            penalty = action_penalty(actions, *self._action_bounds)  # the actor works in the normalized box
+            # The actor works in the normalized box; float bounds take action_penalty's scalar path,
+            # which neither builds bound tensors nor reads any value back to the host
+            penalty = action_penalty(actions, -1.0, 1.0)
             self.temperature_penalty.copy_(
                 solve_temperature(penalty, self.action_penalty_epsilon, self.temperature_penalty)
             )
@@ -596,7 +596,6 @@ class MPAC(OffPolicyAlgorithm):
             "_ep_cost_running",
             "_risk_weights",
             "_higher_is_worse",
-            "_action_bounds",
             "_fixed_phi",
             "_stat_names",
         ]
