@@ -14,6 +14,8 @@ repository; :func:`hyperparams_file` finds them.
 from __future__ import annotations
 
 import importlib
+import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -76,3 +78,23 @@ def hyperparams_file(algo: str) -> Path:
             f"Hyperparameter file {path} not found (is sb3_mpac installed from a checkout?)"
         )
     return path
+
+
+def run_zoo(entry: Callable[[], object], argv: Sequence[str], prog: str) -> int:
+    """
+    Run a Zoo entry point (``rl_zoo3.train.train``, ``rl_zoo3.enjoy.enjoy``), which parse
+    ``sys.argv``, on ``argv`` with the package's algorithms registered; ``sys.argv`` is restored after.
+
+    :param entry: the Zoo function to call
+    :param argv: its command line, without the program name
+    :param prog: program name shown in the Zoo's usage messages
+    :return: 0 (the Zoo raises or exits on errors)
+    """
+    register_zoo_algos()
+    saved = sys.argv
+    sys.argv = [saved[0] if saved else prog, *argv]
+    try:
+        entry()
+    finally:
+        sys.argv = saved
+    return 0

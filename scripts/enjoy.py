@@ -20,22 +20,14 @@ def main(argv: list[str] | None = None) -> int:
     import rl_zoo3.enjoy
 
     import sb3_mpac  # noqa: F401  (registers the envs)
-    from sb3_mpac.zoo import register_zoo_algos
+    from sb3_mpac.zoo import run_zoo
 
-    register_zoo_algos()
     argv = list(sys.argv[1:] if argv is None else argv)
     if not any(a in ("-f", "--folder") or a.startswith("--folder=") for a in argv):
         argv += ["-f", "logs"]
     if not any(a == "--gym-packages" or a.startswith("--gym-packages=") for a in argv):
         argv += ["--gym-packages", "sb3_mpac"]
-    saved = sys.argv
-    sys.argv = [saved[0] if saved else "enjoy.py", *argv]
-    try:
-        rl_zoo3.enjoy.enjoy()
-    finally:
-        sys.argv = saved
-    return 0
-
+    return run_zoo(rl_zoo3.enjoy.enjoy, argv, "enjoy.py")
 
 if __name__ == "__main__":
     sys.exit(main())

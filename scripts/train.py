@@ -92,23 +92,15 @@ def main(argv: list[str] | None = None) -> int:
     import rl_zoo3.train
 
     import sb3_mpac  # noqa: F401  (registers the envs)
-    from sb3_mpac.zoo import register_zoo_algos
+    from sb3_mpac.zoo import run_zoo
 
-    register_zoo_algos()
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         new_argv = zoo_argv(argv)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    saved = sys.argv
-    sys.argv = [saved[0] if saved else "train.py", *new_argv]
-    try:
-        rl_zoo3.train.train()
-    finally:
-        sys.argv = saved
-    return 0
-
+    return run_zoo(rl_zoo3.train.train, new_argv, "train.py")
 
 if __name__ == "__main__":
     sys.exit(main())
