@@ -149,6 +149,8 @@ class EnsembleCritic(nn.Module):
     ``max_chunk_rows`` rows per member, with in-place activations: the activations of a chunk stay in
     the CPU caches and no large buffer is allocated (and page-faulted) per layer. Every row is
     computed exactly as in one call; only the matmul blocking may differ (float rounding).
+    :meth:`compile_no_grad` additionally runs those chunks through ``torch.compile`` (fused
+    element-wise work; the first calls compile, which takes tens of seconds on a CPU).
     """
 
     #: Rows per member of one no-grad chunk (E x rows x 256 floats = 4 MiB for E = 8, rows = 512)
@@ -172,6 +174,25 @@ class EnsembleCritic(nn.Module):
         self.out = EnsembleLinear(self.n_members, net_arch[-1], 1)
         nn.init.uniform_(self.out.weight, -FINAL_INIT, FINAL_INIT)
         nn.init.zeros_(self.out.bias)
+        self._no_grad_forward = self._forward
+
+    def compile_no_grad(self, enable: bool = True) -> None:
+        """
+        Evaluate no-grad calls (targets, E-step) with ``torch.compile(self._forward)``, or eagerly again.
+
+        :param enable: compile (True) or go back to eager evaluation (False)
+        """
+        self._no_grad_forward = th.compile(self._forward, dynamic=False) if enable else self._forward
+
+    def __getstate__(self) -> dict[str, Any]:
+        # A compiled function cannot be pickled or deep-copied: copies evaluate eagerly
+        state = self.__dict__.copy()
+        state.pop("_no_grad_forward", None)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        super().__setstate__(state)
+        self._no_grad_forward = self._forward
 
     def forward(self, obs: th.Tensor, actions: th.Tensor, n_members: int | None = None) -> th.Tensor:
         """
@@ -183,8 +204,10 @@ class EnsembleCritic(nn.Module):
         """
         n = self.n_members if n_members is None else n_members
         rows = actions.shape[-2]
-        if th.is_grad_enabled() or obs.dim() != 2 or actions.dim() != 2 or rows <= self.max_chunk_rows:
+        if th.is_grad_enabled():
             return self._forward(obs, actions, n)
+        if obs.dim() != 2 or actions.dim() != 2 or rows <= self.max_chunk_rows:
+            return self._no_grad_forward(obs, actions, n)
         batch = obs.shape[0]
         if rows == batch:  # ordinary pairs: split states and actions together
             pairs = zip(obs.split(self.max_chunk_rows), actions.split(self.max_chunk_rows), strict=True)
@@ -193,7 +216,7 @@ class EnsembleCritic(nn.Module):
             pairs = ((obs, chunk) for chunk in actions.split(step))
         else:
             raise ValueError(f"{rows} action rows cannot be paired with {batch} observations")
-        return th.cat([self._forward(o, a, n) for o, a in pairs], dim=1)
+        return th.cat([self._no_grad_forward(o, a, n) for o, a in pairs], dim=1)
 
     def _forward(self, obs: th.Tensor, actions: th.Tensor, n: int) -> th.Tensor:
         """One call of the ensemble on all rows (see :meth:`forward`)."""
