@@ -241,7 +241,7 @@ class Reference:
 # ---------------------------------------------------------------------------------------- tests
 
 
-def make_model(cls=MPAC, optimizer=th.optim.SGD, cost_bias=None, **kwargs) -> MPAC:
+def make_model(cls=MPAC, optimizer=th.optim.SGD, cost_bias=None, compile_critic=False, **kwargs) -> MPAC:
     model = cls(
         "MlpPolicy",
         SafePointMassEnv(),
@@ -252,7 +252,7 @@ def make_model(cls=MPAC, optimizer=th.optim.SGD, cost_bias=None, **kwargs) -> MP
         n_perturbations=N_PERT,
         buffer_size=500,
         learning_rate=0.05 if optimizer is th.optim.SGD else 1e-3,
-        policy_kwargs=dict(net_arch=ARCH, optimizer_class=optimizer),
+        policy_kwargs=dict(net_arch=ARCH, optimizer_class=optimizer, compile_critic=compile_critic),
         seed=0,
         **kwargs,
     )
@@ -319,6 +319,18 @@ def test_crpo_modes_match_reference(cost_limit, mode):
     model = make_model(CRPO, cost_bias=5.0, cost_limit=cost_limit)
     stats = run_and_compare(model)
     assert [s["cost_mode_fraction"] for s in stats] == [mode, mode]
+
+
+def test_compiled_target_critic_matches_reference(tmp_path):
+    model = make_model(compile_critic=True)
+    model.critic_target.max_chunk_rows = 16  # chunked and compiled (targets: 48 rows, E-step: 64)
+    run_and_compare(model)
+    model.save(tmp_path / "compiled")
+    loaded = MPAC.load(tmp_path / "compiled", env=SafePointMassEnv())
+    assert loaded.policy.compile_critic
+    obs = th.randn(5, 4)
+    with th.no_grad():
+        th.testing.assert_close(loaded.critic_target(obs, obs[:, :2]), model.critic_target(obs, obs[:, :2]))
 
 
 def test_fixed_weights_without_perturbations_match_reference():

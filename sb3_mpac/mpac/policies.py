@@ -259,6 +259,9 @@ class MPACPolicy(BasePolicy):
     :param normalize_images: Divide image observations by 255
     :param optimizer_class: Optimizer of actor and critic
     :param optimizer_kwargs: Its keyword arguments
+    :param compile_critic: Run the target critic's no-grad evaluations (TD targets, E-step) through
+        ``torch.compile`` (:meth:`EnsembleCritic.compile_no_grad`); off by default because the first
+        updates then spend tens of seconds compiling
     """
 
     actor: GaussianActor
@@ -279,6 +282,7 @@ class MPACPolicy(BasePolicy):
         normalize_images: bool = True,
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
+        compile_critic: bool = False,
     ):
         super().__init__(
             observation_space,
@@ -311,6 +315,9 @@ class MPACPolicy(BasePolicy):
         if n_critics < 1:
             raise ValueError(f"n_critics must be at least 1, got {n_critics}")
         self.n_heads, self.n_critics = n_heads, n_critics
+        if not isinstance(compile_critic, bool):
+            raise TypeError(f"compile_critic must be a bool, got {compile_critic!r}")
+        self.compile_critic = compile_critic
         self._build(lr_schedule)
 
     def _build(self, lr_schedule: Schedule) -> None:
@@ -325,6 +332,8 @@ class MPACPolicy(BasePolicy):
         self.critic = EnsembleCritic(*critic_args)
         self.critic_target = EnsembleCritic(*critic_args)
         self.critic_target.load_state_dict(self.critic.state_dict())
+        if self.compile_critic:
+            self.critic_target.compile_no_grad()
         self.actor_target.requires_grad_(False)
         self.critic_target.requires_grad_(False)
         lr = lr_schedule(1)
@@ -341,6 +350,7 @@ class MPACPolicy(BasePolicy):
                 net_arch=self.net_arch,
                 n_heads=self.n_heads,
                 n_critics=self.n_critics,
+                compile_critic=self.compile_critic,
                 lr_schedule=self._dummy_schedule,  # dummy lr schedule, not needed for loading policy alone
                 features_extractor_class=self.features_extractor_class,
                 features_extractor_kwargs=self.features_extractor_kwargs,
