@@ -25,6 +25,7 @@ Prints a readable table and one JSON line (``--json-only``: the JSON line only).
 
     python scripts/benchmark.py                  # a few minutes
     python scripts/benchmark.py --seconds 2      # quick check, about 1-2 minutes
+    python scripts/benchmark.py --compile        # also MPAC with the compiled target critic
 """
 
 from __future__ import annotations
@@ -91,13 +92,14 @@ def fill_buffer(model: Any, n_steps: int, seed: int = 0) -> float:
 
 
 def make_mpac(cls: type[MPAC], env_id: str, device: str, **kwargs: Any) -> MPAC:
+    policy_kwargs = dict(net_arch=kwargs.pop("net_arch", WIDTHS), compile_critic=kwargs.pop("compile", False))
     model = cls(
         "MlpPolicy",
         env_id,
         batch_size=kwargs.pop("batch_size", BATCH),
         buffer_size=20_000,
         learning_starts=0,
-        policy_kwargs=dict(net_arch=kwargs.pop("net_arch", WIDTHS)),
+        policy_kwargs=policy_kwargs,
         seed=0,
         device=device,
         **kwargs,
@@ -367,6 +369,16 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     result["fixed_overhead_s"] = tiny_s
     result["fixed_overhead_pct"] = 100.0 * tiny_s / update_s
     del model, tiny
+    if args.compile:
+        compiled = make_mpac(MPAC, args.env, args.device, compile=True)
+        fill_buffer(compiled, fill)
+        start = time.perf_counter()
+        compiled.train(2, compiled.batch_size)
+        result["compiled_warmup_s"] = time.perf_counter() - start
+        compiled_timing = time_updates(compiled, args.seconds)
+        result["mpac_compiled_ups"] = compiled_timing["ups"]
+        result["fraction_of_bound_compiled"] = bound["bound_s"] * compiled_timing["ups"]
+        del compiled
     if "sac" in algos:
         sac = make_sac(args.env, args.device)
         fill_buffer(sac, fill)
@@ -403,6 +415,11 @@ def table(r: dict[str, Any]) -> str:
         "|---|---|",
         f"| MPAC updates/s (median; best) | {r['mpac_ups']:.2f}; {r['mpac_ups_best']:.2f} |",
     ]
+    if "mpac_compiled_ups" in r:
+        lines.append(
+            f"| MPAC updates/s, compile_critic=True (compiling took {r['compiled_warmup_s']:.0f} s) | "
+            f"{r['mpac_compiled_ups']:.2f} ({100 * r['fraction_of_bound_compiled']:.0f}% of the bound) |"
+        )
     if "sac_ups" in r:
         lines.append(f"| SB3 SAC updates/s (3x256, same batch/threads) | {r['sac_ups']:.1f} |")
         lines.append(f"| SAC GFLOP/update | {r['sac_gflop_per_update']:.3f} |")
@@ -455,6 +472,9 @@ def main() -> None:
     parser.add_argument("--algos", default="mpac,sac,mpo,crpo,vdsafe,ramu", help="comma-separated subset")
     parser.add_argument("--repeats", type=int, default=5, help="replays of each product for the bound")
     parser.add_argument("--json-only", action="store_true", help="print only the JSON line")
+    parser.add_argument(
+        "--compile", action="store_true", help="also time MPAC with policy_kwargs compile_critic=True"
+    )
     args = parser.parse_args()
     if args.seconds <= 0:
         raise ValueError(f"--seconds must be > 0, got {args.seconds}")
