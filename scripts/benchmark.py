@@ -281,12 +281,14 @@ def learn_steps_per_second(
 ) -> dict[str, float]:
     """Env steps/s during ``learn`` with one update per env step (Table 2's shape, rollouts scaled down)."""
     rollout = max(4, int(updates_per_s * seconds / 2))
+    # Collection phase: whole rollouts, so that its last rollout does not already train
+    starts = rollout * -(-BATCH // rollout)
     model = cls(
         "MlpPolicy",
         env_id,
         batch_size=BATCH,
         buffer_size=20_000,
-        learning_starts=BATCH,
+        learning_starts=starts,
         train_freq=rollout,
         gradient_steps=-1,
         policy_kwargs=dict(net_arch=WIDTHS),
@@ -295,8 +297,8 @@ def learn_steps_per_second(
     )
     model.set_logger(configure(None, []))
     start = time.perf_counter()
-    model.learn(BATCH)  # collection only (learning_starts)
-    collect = BATCH / (time.perf_counter() - start)
+    model.learn(starts)  # collection only (learning_starts)
+    collect = starts / (time.perf_counter() - start)
     start = time.perf_counter()
     model.learn(2 * rollout, reset_num_timesteps=False)
     with_updates = 2 * rollout / (time.perf_counter() - start)

@@ -204,24 +204,29 @@ class EnsembleCritic(nn.Module):
         """
         n = self.n_members if n_members is None else n_members
         rows = actions.shape[-2]
+        # Observation block of the first layer, once per state (also when the actions come in chunks)
+        h_obs = ensemble_matmul(obs, self.first_obs[:n]) + self.first_bias[:n]
         if th.is_grad_enabled():
-            return self._forward(obs, actions, n)
+            return self._forward(h_obs, actions, n)
         if obs.dim() != 2 or actions.dim() != 2 or rows <= self.max_chunk_rows:
-            return self._no_grad_forward(obs, actions, n)
+            return self._no_grad_forward(h_obs, actions, n)
         batch = obs.shape[0]
         if rows == batch:  # ordinary pairs: split states and actions together
-            pairs = zip(obs.split(self.max_chunk_rows), actions.split(self.max_chunk_rows), strict=True)
+            chunk = self.max_chunk_rows
+            pairs = zip(h_obs.split(chunk, dim=1), actions.split(chunk), strict=True)
         elif rows % batch == 0:  # K action batches per state: split whole action batches
             step = max(1, self.max_chunk_rows // batch) * batch
-            pairs = ((obs, chunk) for chunk in actions.split(step))
+            pairs = ((h_obs, chunk) for chunk in actions.split(step))
         else:
             raise ValueError(f"{rows} action rows cannot be paired with {batch} observations")
-        return th.cat([self._no_grad_forward(o, a, n) for o, a in pairs], dim=1)
+        return th.cat([self._no_grad_forward(h, a, n) for h, a in pairs], dim=1)
 
-    def _forward(self, obs: th.Tensor, actions: th.Tensor, n: int) -> th.Tensor:
-        """One call of the ensemble on all rows (see :meth:`forward`)."""
+    def _forward(self, h_obs: th.Tensor, actions: th.Tensor, n: int) -> th.Tensor:
+        """
+        The ensemble from the first layer's observation block ``h_obs`` ``(n, B, w1)`` (bias included)
+        and the actions (see :meth:`forward`).
+        """
         inplace = not th.is_grad_enabled()  # no autograd: activations may overwrite their input
-        h_obs = ensemble_matmul(obs, self.first_obs[:n]) + self.first_bias[:n]
         h_act = ensemble_matmul(actions, self.first_act[:n])
         batch, rows = h_obs.shape[1], h_act.shape[1]
         if rows != batch:
