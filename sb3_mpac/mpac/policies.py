@@ -78,14 +78,13 @@ def ensemble_matmul(x: th.Tensor, weight: th.Tensor) -> th.Tensor:
     """
     ``x`` ``(B, in)`` shared by all members or ``(E, B, in)`` per member, times ``weight`` ``(E, in, out)``.
 
-    A shared input is one ``(B, in) @ (in, E * out)`` matmul; per-member inputs one ``bmm``.
+    Both are one ``bmm`` (a shared input is broadcast over the members without a copy), so the
+    result is a contiguous ``(E, B, out)``: the next element-wise ops and layer norm need no copy.
 
     :return: ``(E, B, out)``
     """
     if x.dim() == 2:
-        n, d_in, d_out = weight.shape
-        out = x @ weight.permute(1, 0, 2).reshape(d_in, n * d_out)
-        return out.view(x.shape[0], n, d_out).transpose(0, 1)
+        x = x.expand(weight.shape[0], *x.shape)
     return th.bmm(x, weight)
 
 
