@@ -197,9 +197,9 @@ def replay_seconds(func: Any, signature: tuple, kwargs: tuple, device: th.device
     for kind, *rest in signature:
         if kind == "T":
             shape, stride = rest
-            tensor = th.empty_strided(shape, stride, device=device)
-            tensor.copy_(th.randn(shape, device=device))
-            args.append(tensor)
+            # Same layout as recorded, broadcast (stride-0) dimensions included
+            storage = 1 + sum((size - 1) * step for size, step in zip(shape, stride, strict=True))
+            args.append(th.as_strided(th.randn(storage, device=device), shape, stride))
         else:
             args.append(rest[0])
     kw = dict(kwargs)
