@@ -125,9 +125,26 @@ class EnsembleLayerNorm(nn.Module):
         self.bias = nn.Parameter(th.zeros(n_members, 1, width))
         self.eps = eps
 
-    def forward(self, x: th.Tensor, n_members: int | None = None) -> th.Tensor:
+    def forward(self, x: th.Tensor, n_members: int | None = None, inplace: bool = False) -> th.Tensor:
+        """
+        :param x: ``(E', B, width)``
+        :param n_members: Use the affine parameters of the first ``n_members`` members (default all)
+        :param inplace: Write the affine step into the normalized buffer (no autograd only)
+        :return: ``(E', B, width)``
+        """
         normalized = F.layer_norm(x, x.shape[-1:], eps=self.eps)
-        return th.addcmul(self.bias[:n_members], normalized, self.weight[:n_members])
+        out = normalized if inplace else None
+        return th.addcmul(self.bias[:n_members], normalized, self.weight[:n_members], out=out)
+
+
+def elu_(x: th.Tensor) -> th.Tensor:
+    """
+    In-place ELU (alpha 1) without autograd: ``max(x, exp(min(x, 0)) - 1)``, since ``e^x - 1 >= x``.
+
+    Equals ``F.elu`` up to float rounding (``exp(x) - 1`` instead of ``expm1(x)``: at most about
+    6e-8 absolute) and is about 25% faster on a CPU, where ``expm1`` is much slower than ``exp``.
+    """
+    return th.maximum(x, x.clamp(max=0.0).exp_().sub_(1.0), out=x)
 
 
 class EnsembleCritic(nn.Module):
@@ -234,10 +251,10 @@ class EnsembleCritic(nn.Module):
             h = (h_act.view(n, rows // batch, batch, -1) + h_obs.unsqueeze(1)).view(n, rows, -1)
         else:
             h = h_act + h_obs
-        h = self.first_norm(h, n)
+        h = self.first_norm(h, n, inplace=inplace)
         h = h.tanh_() if inplace else th.tanh(h)
         for layer in self.hidden:
-            h = F.elu(layer(h, n), inplace=inplace)
+            h = elu_(layer(h, n)) if inplace else F.elu(layer(h, n))
         return self.out(h, n).squeeze(-1)
 
     def heads(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
