@@ -124,6 +124,10 @@ class EnsembleLayerNorm(nn.Module):
         self.weight = nn.Parameter(th.ones(n_members, 1, width))
         self.bias = nn.Parameter(th.zeros(n_members, 1, width))
         self.eps = eps
+        # Shared identity affine for F.layer_norm: its CPU kernel without weight and bias takes a
+        # slow (not vectorized) path, 2-3x slower; multiplying by 1 and adding 0 is exact
+        self.register_buffer("_unit_weight", th.ones(width), persistent=False)
+        self.register_buffer("_zero_bias", th.zeros(width), persistent=False)
 
     def forward(self, x: th.Tensor, n_members: int | None = None, inplace: bool = False) -> th.Tensor:
         """
@@ -132,7 +136,7 @@ class EnsembleLayerNorm(nn.Module):
         :param inplace: Write the affine step into the normalized buffer (no autograd only)
         :return: ``(E', B, width)``
         """
-        normalized = F.layer_norm(x, x.shape[-1:], eps=self.eps)
+        normalized = F.layer_norm(x, x.shape[-1:], self._unit_weight, self._zero_bias, self.eps)
         out = normalized if inplace else None
         return th.addcmul(self.bias[:n_members], normalized, self.weight[:n_members], out=out)
 
@@ -190,7 +194,9 @@ class EnsembleCritic(nn.Module):
         self.out = EnsembleLinear(self.n_members, net_arch[-1], 1)
         nn.init.uniform_(self.out.weight, -FINAL_INIT, FINAL_INIT)
         nn.init.zeros_(self.out.bias)
-        self._no_grad_forward = self._forward
+        # Scratch buffers of the eager no-grad path, reused across chunks and calls (see _scratch)
+        self._workspace: dict[int, th.Tensor] = {}
+        self._no_grad_forward = self._forward_workspace
 
     def compile_no_grad(self, enable: bool = True) -> None:
         """
@@ -198,17 +204,21 @@ class EnsembleCritic(nn.Module):
 
         :param enable: compile (True) or go back to eager evaluation (False)
         """
-        self._no_grad_forward = th.compile(self._forward, dynamic=False) if enable else self._forward
+        eager = self._forward_workspace
+        self._no_grad_forward = th.compile(self._forward, dynamic=False) if enable else eager
 
     def __getstate__(self) -> dict[str, Any]:
-        # A compiled function cannot be pickled or deep-copied: copies evaluate eagerly
+        # A compiled function cannot be pickled or deep-copied: copies evaluate eagerly.
+        # The scratch buffers are not state either.
         state = self.__dict__.copy()
         state.pop("_no_grad_forward", None)
+        state.pop("_workspace", None)
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         super().__setstate__(state)
-        self._no_grad_forward = self._forward
+        self._workspace = {}
+        self._no_grad_forward = self._forward_workspace
 
     def forward(self, obs: th.Tensor, actions: th.Tensor, n_members: int | None = None) -> th.Tensor:
         """
@@ -221,9 +231,12 @@ class EnsembleCritic(nn.Module):
         n = self.n_members if n_members is None else n_members
         rows = actions.shape[-2]
         # Observation block of the first layer, once per state (also when the actions come in chunks)
-        h_obs = ensemble_matmul(obs, self.first_obs[:n]) + self.first_bias[:n]
         if th.is_grad_enabled():
+            h_obs = ensemble_matmul(obs, self.first_obs[:n]) + self.first_bias[:n]
             return self._forward(h_obs, actions, n)
+        per_state = obs if obs.dim() == 3 else obs.expand(n, *obs.shape)
+        h_obs = self._scratch(5, (n, obs.shape[-2], self.first_obs.shape[-1]), obs)
+        h_obs = th.baddbmm(self.first_bias[:n], per_state, self.first_obs[:n], out=h_obs)
         if obs.dim() != 2 or actions.dim() != 2 or rows <= self.max_chunk_rows:
             return self._no_grad_forward(h_obs, actions, n)
         batch = obs.shape[0]
@@ -255,6 +268,55 @@ class EnsembleCritic(nn.Module):
         h = h.tanh_() if inplace else th.tanh(h)
         for layer in self.hidden:
             h = elu_(layer(h, n)) if inplace else F.elu(layer(h, n))
+        return self.out(h, n).squeeze(-1)
+
+    def _scratch(self, slot: int, shape: tuple[int, ...], like: th.Tensor) -> th.Tensor:
+        """
+        Scratch tensor ``shape`` of the no-grad path, a view of one flat buffer per ``slot`` that is
+        kept across calls (grown when too small, reallocated on a new device or dtype).
+
+        Reusing the memory matters on a CPU: freshly allocated multi-MiB buffers are returned to the
+        OS and page-faulted again on every use (about 10^4 page faults per E-step otherwise).
+        """
+        numel = math.prod(shape)
+        buffer = self._workspace.get(slot)
+        fits = buffer is not None and buffer.numel() >= numel
+        if not fits or buffer.device != like.device or buffer.dtype != like.dtype:
+            buffer = th.empty(numel, device=like.device, dtype=like.dtype)
+            self._workspace[slot] = buffer
+        return buffer[:numel].view(shape)
+
+    def _forward_workspace(self, h_obs: th.Tensor, actions: th.Tensor, n: int) -> th.Tensor:
+        """
+        No-grad :meth:`_forward` with every large intermediate in a reused scratch buffer: the
+        observation block is copied into the first layer's buffer and the action product accumulated
+        onto it (``baddbmm`` with ``out=`` its input), the layer norm and the hidden layers write into
+        their buffers (``out=``), the activations run in place. Same operations as :meth:`_forward`
+        (float rounding of the accumulation aside); only the small ``(n, rows)`` result is new memory.
+        """
+        batch, width, rows = h_obs.shape[1], h_obs.shape[2], actions.shape[-2]
+        if rows % batch:
+            raise ValueError(f"{rows} action rows cannot be paired with {batch} observations")
+        h = self._scratch(0, (n, rows, width), h_obs)
+        h.view(n, rows // batch, batch, width).copy_(h_obs.unsqueeze(1))
+        per_member = actions if actions.dim() == 3 else actions.expand(n, *actions.shape)
+        th.baddbmm(h, per_member, self.first_act[:n], out=h)  # (not baddbmm_: FLOP counters skip it)
+        norm = self.first_norm
+        normalized = self._scratch(1, (n, rows, width), h)
+        stats = (self._scratch(2, (n, rows, 1), h), self._scratch(3, (n, rows, 1), h))
+        th.ops.aten.native_layer_norm.out(
+            h, [width], norm._unit_weight, norm._zero_bias, norm.eps,
+            out0=normalized, out1=stats[0], out2=stats[1],
+        )
+        h = th.addcmul(norm.bias[:n], normalized, norm.weight[:n], out=normalized).tanh_()
+        slot = 1
+        for layer in self.hidden:
+            slot = 1 - slot  # ping-pong between the two activation buffers
+            out = self._scratch(slot, (n, rows, layer.weight.shape[-1]), h)
+            h = th.baddbmm(layer.bias[:n], h, layer.weight[:n], out=out)
+            tmp = self._scratch(4, h.shape, h)
+            # ELU in place (elu_): max(x, exp(min(x, 0)) - 1)
+            th.maximum(h, th.clamp(h, max=0.0, out=tmp).exp_().sub_(1.0), out=h)
         return self.out(h, n).squeeze(-1)
 
     def heads(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
