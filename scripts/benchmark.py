@@ -61,6 +61,11 @@ MATMULS = {
     th.ops.aten.addmm.default: "addmm",
     th.ops.aten.bmm.default: "bmm",
     th.ops.aten.baddbmm.default: "baddbmm",
+    # out= variants (EnsembleCritic's no-grad path writes into reused buffers)
+    th.ops.aten.mm.out: "mm",
+    th.ops.aten.addmm.out: "addmm",
+    th.ops.aten.bmm.out: "bmm",
+    th.ops.aten.baddbmm.out: "baddbmm",
 }
 
 
@@ -165,8 +170,21 @@ def analytic_flops(model: MPAC) -> dict[str, int]:
     )
 
 
+def _layout(value: Any, args: tuple = ()) -> tuple:
+    """A recorded argument: ("T", shape, strides), ("A", i) for the same tensor as ``args[i]``, ("S", x)."""
+    if not isinstance(value, th.Tensor):
+        return ("S", value)
+    for index, arg in enumerate(args):
+        if arg is value:  # e.g. baddbmm(h, x, w, out=h): replayed in place as well
+            return ("A", index)
+    return ("T", tuple(value.shape), tuple(value.stride()))
+
+
 class MatmulRecorder(TorchDispatchMode):
-    """Records every matrix product (op, shapes, strides, scalars) that runs under it, backward included."""
+    """
+    Records every matrix product (op, shapes, strides, scalars; the ``out=`` tensor's layout or
+    aliasing) that runs under it, backward included.
+    """
 
     def __init__(self) -> None:
         super().__init__()
@@ -175,11 +193,9 @@ class MatmulRecorder(TorchDispatchMode):
     def __torch_dispatch__(self, func, types, args=(), kwargs=None):  # noqa: ANN001
         kwargs = kwargs or {}
         if func in MATMULS:
-            signature = tuple(
-                ("T", tuple(a.shape), tuple(a.stride())) if isinstance(a, th.Tensor) else ("S", a)
-                for a in args
-            )
-            self.calls[(func, signature, tuple(sorted(kwargs.items())))] += 1
+            signature = tuple(_layout(a) for a in args)
+            recorded = tuple(sorted((key, _layout(value, args)) for key, value in kwargs.items()))
+            self.calls[(func, signature, recorded)] += 1
         return func(*args, **kwargs)
 
 
@@ -193,16 +209,19 @@ def matmul_flops(func: Any, signature: tuple) -> int:
 
 def replay_seconds(func: Any, signature: tuple, kwargs: tuple, device: th.device, repeats: int) -> float:
     """Best time of one recorded product, replayed alone on random data of the same layout."""
-    args = []
-    for kind, *rest in signature:
+
+    def rebuild(kind: str, *rest: Any) -> Any:
         if kind == "T":
             shape, stride = rest
             # Same layout as recorded, broadcast (stride-0) dimensions included
             storage = 1 + sum((size - 1) * step for size, step in zip(shape, stride, strict=True))
-            args.append(th.as_strided(th.randn(storage, device=device), shape, stride))
-        else:
-            args.append(rest[0])
-    kw = dict(kwargs)
+            return th.as_strided(th.randn(storage, device=device), shape, stride)
+        if kind == "A":
+            return args[rest[0]]
+        return rest[0]
+
+    args = [rebuild(*recorded) for recorded in signature]
+    kw = {key: rebuild(*recorded) for key, recorded in kwargs}
     with th.no_grad():
         func(*args, **kw)
         sync(device)
@@ -357,6 +376,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     result["flop_count_agrees"] = flops_counted == flops["total"]
     bound = hardware_bound(model, repeats=args.repeats)
     result["bound"] = bound
+    # Every counted product must have been replayed (a missed op overload would inflate the fraction)
+    result["bound_covers_count"] = bound["bound_flops"] == flops_counted
     update_s = timing["s_per_update"]
     result["fraction_of_bound"] = bound["bound_s"] / update_s
     result["fraction_of_bound_best"] = bound["bound_s"] * timing["ups_best"]
@@ -430,7 +451,8 @@ def table(r: dict[str, Any]) -> str:
         f"| env steps/s, rollouts only | {r['learn']['rollout_only_steps_per_s']:.0f} |",
         f"| MPAC GFLOP/update (counted; analytic agrees: {r['flop_count_agrees']}) | "
         f"{r['mpac_gflop_per_update']:.2f} |",
-        f"| measured matmul throughput at MPAC's shapes | {r['bound']['throughput_gflops']:.1f} GFLOP/s |",
+        f"| measured matmul throughput at MPAC's shapes (replayed FLOPs = counted: "
+        f"{r['bound_covers_count']}) | {r['bound']['throughput_gflops']:.1f} GFLOP/s |",
         f"| arithmetic bound per update | {1e3 * r['bound']['bound_s']:.0f} ms |",
         f"| MPAC time per update | {1e3 / r['mpac_ups']:.0f} ms |",
         f"| **fraction of the hardware bound** (median; best) | "
