@@ -290,8 +290,8 @@ class EnsembleCritic(nn.Module):
         """
         No-grad :meth:`_forward` with every large intermediate in a reused scratch buffer: the
         observation block is copied into the first layer's buffer and the action product accumulated
-        onto it (``baddbmm`` with ``out=`` its input), the layer norm and the hidden layers write into
-        their buffers (``out=``), the activations run in place. Same operations as :meth:`_forward`
+        onto it (``baddbmm`` with ``out=`` its input), the hidden layers write into their buffers
+        (``out=``), the activations run in place. Same operations as :meth:`_forward`
         (float rounding of the accumulation aside); only the small ``(n, rows)`` result is new memory.
         """
         batch, width, rows = h_obs.shape[1], h_obs.shape[2], actions.shape[-2]
@@ -302,12 +302,8 @@ class EnsembleCritic(nn.Module):
         per_member = actions if actions.dim() == 3 else actions.expand(n, *actions.shape)
         th.baddbmm(h, per_member, self.first_act[:n], out=h)  # (not baddbmm_: FLOP counters skip it)
         norm = self.first_norm
-        normalized = self._scratch(1, (n, rows, width), h)
-        stats = (self._scratch(2, (n, rows, 1), h), self._scratch(3, (n, rows, 1), h))
-        th.ops.aten.native_layer_norm.out(
-            h, [width], norm._unit_weight, norm._zero_bias, norm.eps,
-            out0=normalized, out1=stats[0], out2=stats[1],
-        )
+        # (native_layer_norm.out computes into a temporary and copies: slower than a new buffer)
+        normalized = F.layer_norm(h, (width,), norm._unit_weight, norm._zero_bias, norm.eps)
         h = th.addcmul(norm.bias[:n], normalized, norm.weight[:n], out=normalized).tanh_()
         slot = 1
         for layer in self.hidden:
