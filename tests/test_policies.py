@@ -1,5 +1,7 @@
 """Policies: shapes, the batched critic ensemble equals a per-member reference, actor and predict."""
 
+import pickle
+
 import numpy as np
 import pytest
 import torch as th
@@ -115,3 +117,36 @@ def test_bad_spaces_and_heads():
         MPACPolicy(OBS, spaces.Discrete(3), lambda _: 1e-3)
     with pytest.raises(ValueError, match="n_heads"):
         MPACPolicy(OBS, ACT, lambda _: 1e-3, n_heads=1)
+
+
+def test_no_grad_path_reuses_scratch_without_corrupting_results():
+    th.manual_seed(3)
+    critic = make_policy(net_arch=[8, 6]).critic
+    randomize(critic)
+    critic.max_chunk_rows = 4  # chunked: several chunks per call share the scratch buffers
+    obs, many = th.randn(4, 4), th.randn(3 * 4, 2)
+    small_obs, small_actions = th.randn(2, 4), th.randn(2, 2)
+    with th.no_grad():
+        first = critic(obs, many)
+        kept = first.clone()
+        small = critic(small_obs, small_actions)  # different shapes, same buffers
+        again = critic(obs, many)
+    assert th.equal(first, kept)  # an earlier result is not overwritten by later calls
+    th.testing.assert_close(again, first)
+    with th.enable_grad():  # the autograd path allocates normally and agrees
+        th.testing.assert_close(critic(obs, many), first)
+        th.testing.assert_close(critic(small_obs, small_actions), small)
+    assert critic._workspace  # buffers were kept ...
+    copied = pickle.loads(pickle.dumps(critic))
+    assert copied._workspace == {}  # ... but are not state
+    with th.no_grad():
+        th.testing.assert_close(copied(obs, many), first)
+
+
+def test_adam_is_fused_unless_configured():
+    assert make_policy().critic.optimizer.defaults["fused"] is True
+    policy = make_policy(optimizer_kwargs=dict(foreach=True))
+    assert not policy.critic.optimizer.defaults["fused"]
+    assert policy.optimizer_kwargs == dict(foreach=True)  # saved as given
+    sgd = make_policy(optimizer_class=th.optim.SGD).actor.optimizer
+    assert "fused" not in sgd.defaults or not sgd.defaults["fused"]
