@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import csv
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from script_loader import load_script
 
 from sb3_mpac.evaluation.perturbed import (
     BASE_COLUMNS,
@@ -18,20 +17,11 @@ from sb3_mpac.evaluation.perturbed import (
     perturbation_values,
 )
 
-ROOT = Path(__file__).resolve().parent.parent
 ENV = "CartpoleSwingup-RWRL"
 TINY = ["learning_starts:50", "train_freq:100", "gradient_steps:2", "batch_size:32", "buffer_size:1000"]
 TINY += ["n_action_samples:4", 'policy_kwargs:"dict(net_arch=[16, 16])"']
 QUICK = ["--levels", "3", "--episodes", "2", "--max-episode-steps", "20", "--n-jobs", "1", "--no-progress"]
 REWARDS = ["reward_upright_control", "reward_smooth_centered", "reward_task"]
-
-
-def load_script(name: str):
-    spec = importlib.util.spec_from_file_location(f"{name}_script", ROOT / "scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses in the script look their module up
-    spec.loader.exec_module(module)
-    return module
 
 
 def train_tiny(log_folder: Path, algo: str, seed: int, n_timesteps: int) -> None:

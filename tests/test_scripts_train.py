@@ -2,18 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from script_loader import load_script
 
 import sb3_mpac
 from sb3_mpac.envs import RWRL_IDS, dr_perturb_spec
 from sb3_mpac.zoo import ZOO_ALGO_NAMES, algo_class, hyperparams_file
 
-ROOT = Path(__file__).resolve().parent.parent
 ENV = "CartpoleSwingup-RWRL"
 TINY = [
     "learning_starts:50",
@@ -33,14 +31,6 @@ EXPECTED = {
     "ramu": dict(robust=True, safety="crpo", use_vector_reward=False),
     "dr": dict(robust=False, safety=None, use_vector_reward=False),
 }
-
-
-def load_script(name: str):
-    spec = importlib.util.spec_from_file_location(f"{name}_script", ROOT / "scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses in the script look their module up
-    spec.loader.exec_module(module)
-    return module
 
 
 def train_tiny(
