@@ -12,9 +12,11 @@ heads + a cost head, n = 5 perturbed next states, N = 20 action samples, batch 2
 - the hardware bound: every matrix product of one update is recorded (op, shapes, strides) and
   replayed alone on random data; the sum of the best replay times is the time the update's arithmetic
   needs at the throughput this machine reaches at exactly those shapes. Fraction of the bound =
-  that time / the update's time (= FLOPs x updates/s / measured throughput). The throughput of the
-  ensemble's (E, rows, 256) x (256, 256) products at rows = B, n B, N B (forward and both backward
-  shapes) is printed as well;
+  that time / the update's time (= FLOPs x updates/s / measured throughput). The headline fraction
+  comes from ``--rounds`` alternating rounds of update timing and bound replay (median of the
+  rounds' fractions, range printed), because on a shared machine both drift with the load. The
+  throughput of the ensemble's (E, rows, 256) x (256, 256) products at rows = B, n B, N B (forward
+  and both backward shapes) is printed as well;
 - overhead outside the arithmetic = update time - bound time, in percent; and, separately, the
   fixed per-update cost of Python, dispatch and SB3 bookkeeping, measured as the time of the same
   update with 8-unit networks and batch 8 (all arithmetic negligible);
@@ -234,22 +236,58 @@ def replay_seconds(func: Any, signature: tuple, kwargs: tuple, device: th.device
     return best
 
 
-def hardware_bound(model: MPAC, repeats: int) -> dict[str, Any]:
+def record_products(model: MPAC) -> Counter:
+    """Every matrix product of one ``model.train(1)`` call: ``{(op, arguments, kwargs): count}``."""
     recorder = MatmulRecorder()
     with recorder:
         model.train(1, model.batch_size)
-    device = model.device
-    total_flops, total_seconds = 0, 0.0
-    for (func, signature, kwargs), count in recorder.calls.items():
-        flops = matmul_flops(func, signature)
-        total_flops += count * flops
-        total_seconds += count * replay_seconds(func, signature, kwargs, device, repeats)
+    return recorder.calls
+
+
+def bound_seconds(calls: Counter, device: th.device, repeats: int) -> float:
+    """Time of the recorded products at this machine's throughput: the sum of their best replay times."""
+    return sum(
+        count * replay_seconds(func, signature, kwargs, device, repeats)
+        for (func, signature, kwargs), count in calls.items()
+    )
+
+
+def hardware_bound(model: MPAC, repeats: int) -> dict[str, Any]:
+    calls = record_products(model)
+    total_flops = sum(count * matmul_flops(func, signature) for (func, signature, _), count in calls.items())
+    total_seconds = bound_seconds(calls, model.device, repeats)
     return {
         "bound_s": total_seconds,
         "bound_flops": total_flops,
         "throughput_gflops": total_flops / total_seconds / 1e9,
-        "n_distinct_products": len(recorder.calls),
-        "n_products": sum(recorder.calls.values()),
+        "n_distinct_products": len(calls),
+        "n_products": sum(calls.values()),
+    }
+
+
+def interleaved_fraction(model: MPAC, rounds: int, seconds: float, repeats: int) -> dict[str, Any]:
+    """
+    Fraction of the bound measured in ``rounds`` alternating rounds: each round times updates for
+    ``seconds / rounds`` and then replays the update's products; the round's fraction is its bound
+    over its median update time. On a shared machine both numbers drift with the load, and they
+    drift together within a round, so the median over rounds is far steadier than one bound measured
+    minutes away from the update timing.
+    """
+    calls = record_products(model)
+    fractions, update_s, bound_s = [], [], []
+    for _ in range(rounds):
+        timing = time_updates(model, seconds / rounds)
+        bound = bound_seconds(calls, model.device, repeats)
+        update_s.append(timing["s_per_update"])
+        bound_s.append(bound)
+        fractions.append(bound / timing["s_per_update"])
+    return {
+        "median": statistics.median(fractions),
+        "min": min(fractions),
+        "max": max(fractions),
+        "rounds": fractions,
+        "update_s": update_s,
+        "bound_s": bound_s,
     }
 
 
@@ -382,6 +420,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     result["fraction_of_bound"] = bound["bound_s"] / update_s
     result["fraction_of_bound_best"] = bound["bound_s"] * timing["ups_best"]
     result["overhead_outside_matmul_pct"] = 100.0 * (1.0 - bound["bound_s"] / update_s)
+    result["interleaved"] = interleaved_fraction(model, args.rounds, args.seconds, args.repeats)
     members = model.critic.n_members
     rows = {"B": BATCH, "nB": model.n_perturbations * BATCH, "NB": model.n_action_samples * BATCH}
     result["ensemble_gflops"] = ensemble_shape_throughput(members, rows, device, args.repeats)
@@ -429,6 +468,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
 def table(r: dict[str, Any]) -> str:
     by_threads = ", ".join(f"{k}: {v:.2f}" for k, v in r["mpac_ups_by_threads"].items())
+    inter = r["interleaved"]
     lines = [
         f"env {r['env']}, device {r['device']} ({r['machine']}), torch {r['torch']}, threads {r['threads']} "
         f"(MPAC updates/s by threads: {by_threads or 'not measured'})",
@@ -455,8 +495,10 @@ def table(r: dict[str, Any]) -> str:
         f"{r['bound_covers_count']}) | {r['bound']['throughput_gflops']:.1f} GFLOP/s |",
         f"| arithmetic bound per update | {1e3 * r['bound']['bound_s']:.0f} ms |",
         f"| MPAC time per update | {1e3 / r['mpac_ups']:.0f} ms |",
-        f"| **fraction of the hardware bound** (median; best) | "
-        f"**{100 * r['fraction_of_bound']:.0f}%**; {100 * r['fraction_of_bound_best']:.0f}% |",
+        f"| fraction of the bound (one bound vs. the median update; vs. the best update) | "
+        f"{100 * r['fraction_of_bound']:.0f}%; {100 * r['fraction_of_bound_best']:.0f}% |",
+        f"| **fraction of the hardware bound, {len(inter['rounds'])} interleaved rounds** (median; range) | "
+        f"**{100 * inter['median']:.0f}%**; {100 * inter['min']:.0f}-{100 * inter['max']:.0f}% |",
         f"| overhead outside matmuls (update - bound) | {r['overhead_outside_matmul_pct']:.0f}% |",
         f"| fixed overhead (Python, dispatch, SB3; 8-unit nets, batch 8) | "
         f"{1e3 * r['fixed_overhead_s']:.1f} ms = {r['fixed_overhead_pct']:.1f}% |",
@@ -495,6 +537,9 @@ def main() -> None:
     )
     parser.add_argument("--algos", default="mpac,sac,mpo,crpo,vdsafe,ramu", help="comma-separated subset")
     parser.add_argument("--repeats", type=int, default=5, help="replays of each product for the bound")
+    parser.add_argument(
+        "--rounds", type=int, default=5, help="alternating rounds of update timing and bound replay"
+    )
     parser.add_argument("--json-only", action="store_true", help="print only the JSON line")
     parser.add_argument(
         "--compile", action="store_true", help="also time MPAC with policy_kwargs compile_critic=True"
@@ -502,6 +547,9 @@ def main() -> None:
     args = parser.parse_args()
     if args.seconds <= 0:
         raise ValueError(f"--seconds must be > 0, got {args.seconds}")
+    for name in ("repeats", "rounds"):
+        if getattr(args, name) < 1:
+            raise ValueError(f"--{name} must be a positive integer, got {getattr(args, name)}")
     if args.threads != "auto" and not (args.threads.isdigit() and int(args.threads) >= 1):
         raise ValueError(f"--threads must be 'auto' or a positive integer, got {args.threads!r}")
     result = run(args)

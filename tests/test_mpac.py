@@ -181,3 +181,50 @@ def test_nan_reward_and_vector_length_mismatch_raise_during_learn():
     model = tiny(NoRisksVectorReward(SafePointMassEnv()), reward_risks=["cvar_0.5", "cvar_0.3", "cvar_0.1"])
     with pytest.raises(ValueError, match="length 2 but 3 risk measures"):
         model.learn(10)
+
+
+def test_update_is_a_function_of_its_sample_and_noise():
+    # Same sample and same pre-drawn noise from two different RNG states: the same update
+    a, b = tiny(learning_starts=100), tiny(learning_starts=100)
+    a.learn(60)  # fills a's buffer, no update yet: a and b still have the same parameters
+    th.testing.assert_close(params(a), params(b))
+    data = a.replay_buffer.sample(32)
+    noise = a._draw_noise(32)
+    assert noise.perturbation.shape == (3, 32, 4) and noise.e_step.shape == (4, 32, 2)
+    assert noise.target_action.shape == (3 * 32, 2)
+    th.manual_seed(1)
+    stats_a = a._update(data, noise)
+    th.manual_seed(2)
+    stats_b = b._update(data, noise)
+    th.testing.assert_close(stats_a, stats_b)
+    th.testing.assert_close(params(a), params(b))
+    # ... and the noise is used: other noise, another update
+    c = tiny(learning_starts=100)
+    other = c._draw_noise(32)
+    assert not th.allclose(c._update(data, other), stats_a)
+    # Without perturbations the target actor needs one noise row per transition
+    plain = tiny(robust=False)._draw_noise(32)
+    assert plain.perturbation.shape == (0, 32, 4) and plain.target_action.shape == (32, 2)
+
+
+def test_cuda_graph_needs_cuda_and_a_constant_learning_rate(tmp_path):
+    if th.cuda.is_available():
+        with pytest.raises(ValueError, match="constant learning_rate"):
+            tiny(cuda_graph=True, device="cuda", learning_rate=lambda progress: 1e-3 * progress)
+    with pytest.raises(ValueError, match="cuda_graph=True needs a CUDA device, got device cpu"):
+        tiny(cuda_graph=True, device="cpu")
+    with pytest.raises(TypeError, match="cuda_graph must be a bool"):
+        tiny(cuda_graph="yes")
+    # Off: the optimizers are not capturable, also after loading parameters saved capturable (as a
+    # cuda_graph run saves them): on the CPU a capturable Adam would refuse to step
+    model = tiny(device="cpu")
+    groups = [g for opt in model._optimizers() for g in opt.param_groups]
+    assert not any(g["capturable"] for g in groups)
+    for group in groups:
+        group["capturable"] = True
+    model.save(tmp_path / "capturable")
+    loaded = MPAC.load(tmp_path / "capturable", env=SafePointMassEnv(), device="cpu")
+    assert not any(g["capturable"] for opt in loaded._optimizers() for g in opt.param_groups)
+    loaded.set_logger(configure(None, []))
+    loaded.learn(80)  # trains (learning_starts 50)
+    assert loaded._n_updates > 0

@@ -99,6 +99,20 @@ def test_actor_starts_near_init_std_and_predict_is_mean_mapped_to_box():
     assert np.any(sampled == ACT.low) or np.any(sampled == ACT.high)
 
 
+def test_actor_sample_with_given_noise_is_mean_plus_std_noise():
+    policy = make_policy()
+    obs = th.randn(5, 4)
+    mean, std = policy.actor(obs)
+    noise = th.randn(3, 5, 2)
+    th.testing.assert_close(policy.actor.sample(obs, 3, noise=noise), mean + std * noise)
+    th.manual_seed(4)
+    drawn = policy.actor.sample(obs)
+    th.manual_seed(4)
+    th.testing.assert_close(policy.actor.sample(obs, noise=th.randn(5, 2)), drawn)
+    with pytest.raises(ValueError, match=r"noise must have shape \(3, 5, 2\), got \(5, 2\)"):
+        policy.actor.sample(obs, 3, noise=th.randn(5, 2))
+
+
 def test_net_arch_list_dict_and_default():
     assert make_policy(net_arch=None).critic.first_obs.shape == (6, 4, 256)
     policy = make_policy(net_arch=dict(pi=[5], qf=[7, 9]))

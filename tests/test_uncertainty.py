@@ -94,3 +94,26 @@ def test_reads_no_values_back_to_host():
     assert perturb_next_states(obs, obs, 5, th.empty(3, device=meta)).shape == (5, 8, 3)
     with pytest.raises(ValueError, match=r"\(3,\)"):
         perturb_next_states(obs, obs, 5, th.empty(2, device=meta))
+
+
+def test_pre_drawn_uniform_gives_the_same_states_as_drawing_and_is_not_modified():
+    obs, next_obs = th.randn(6, 3), th.randn(6, 3)
+    th.manual_seed(11)
+    drawn = perturb_next_states(obs, next_obs, 4, 0.3)
+    th.manual_seed(11)
+    uniform = th.rand(4, 6, 3)
+    kept = uniform.clone()
+    th.testing.assert_close(perturb_next_states(obs, next_obs, 4, 0.3, uniform=uniform), drawn)
+    assert th.equal(uniform, kept)
+    # u = 0 and u -> 1 are the ends of the uncertainty set s + (s' - s)(1 -+ eps)
+    ends = perturb_next_states(obs, next_obs, 2, 0.3, uniform=th.stack([th.zeros(6, 3), th.ones(6, 3)]))
+    th.testing.assert_close(ends[0], obs + (next_obs - obs) * 0.7)
+    th.testing.assert_close(ends[1], obs + (next_obs - obs) * 1.3)
+
+
+def test_bad_pre_drawn_uniform():
+    obs = th.zeros(6, 3)
+    with pytest.raises(ValueError, match=r"uniform must have shape \(4, 6, 3\).*got \(4, 6\)"):
+        perturb_next_states(obs, obs, 4, 0.1, uniform=th.rand(4, 6))
+    with pytest.raises(ValueError, match="either generator or uniform"):
+        perturb_next_states(obs, obs, 4, 0.1, generator=th.Generator(), uniform=th.rand(4, 6, 3))

@@ -364,7 +364,7 @@ def test_update_reads_nothing_back_to_the_host(safety):
     model = make_model(safety=safety)
     data = model.replay_buffer.sample(BATCH)
     with HostReads() as mode:
-        model._update(data)
+        model._update(data, model._draw_noise(BATCH))
     assert mode.reads == []
     # The detector works: an explicit .item() is seen
     with HostReads() as mode:

@@ -45,10 +45,11 @@ def perturb_next_states(
     n: int,
     epsilon: float | th.Tensor,
     generator: th.Generator | None = None,
+    uniform: th.Tensor | None = None,
 ) -> th.Tensor:
     """
     Sample ``n`` perturbed next states per transition: ``s + (s' - s)(1 + x)``, ``x ~ U[-eps, eps]^d``
-    (App. D.1), drawn from torch's global RNG unless ``generator`` is given.
+    (App. D.1), drawn from torch's global RNG unless ``generator`` or pre-drawn ``uniform`` is given.
 
     The values of an ``epsilon`` tensor are checked here only when it lives on the CPU (no
     host-device synchronisation in the update); validate accelerator tensors once with
@@ -59,6 +60,8 @@ def perturb_next_states(
     :param n: number of perturbed samples per transition (>= 1)
     :param epsilon: perturbation magnitude, float or per-dimension tensor of shape () or (d,)
     :param generator: optional torch generator for the uniform draws
+    :param uniform: optional pre-drawn ``U[0, 1)`` values of shape ``(n, *obs.shape)`` (not modified);
+        ``x = eps (2u - 1)``. Excludes ``generator``
     :return: (n, B, d) perturbed next states
     """
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
@@ -77,8 +80,19 @@ def perturb_next_states(
         check_epsilon(epsilon, obs.shape[-1])
     if isinstance(epsilon, th.Tensor):
         epsilon = epsilon.to(device=obs.device, dtype=obs.dtype)  # no-op when already matching
+    shape = th.Size((n, *obs.shape))
+    if uniform is not None:
+        if generator is not None:
+            raise ValueError("give either generator or uniform (pre-drawn values), not both")
+        if uniform.shape != shape:
+            raise ValueError(
+                f"uniform must have shape {tuple(shape)} (n, *obs.shape), got {tuple(uniform.shape)}"
+            )
     delta = next_obs - obs
     # x = eps * (2u - 1), then s + delta * (1 + x), all in place on one (n, B, d) buffer.
-    out = th.rand((n, *obs.shape), generator=generator, device=obs.device, dtype=obs.dtype)
+    if uniform is None:
+        out = th.rand(shape, generator=generator, device=obs.device, dtype=obs.dtype)
+    else:
+        out = uniform.to(device=obs.device, dtype=obs.dtype, copy=True)
     out.mul_(2.0).sub_(1.0).mul_(epsilon).add_(1.0)
     return out.mul_(delta).add_(obs)

@@ -1,7 +1,7 @@
 """Multi-Perspective Actor-Critic (MPAC) as a Stable-Baselines3 off-policy algorithm."""
 
 from collections import deque
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
 import torch as th
@@ -13,6 +13,7 @@ from stable_baselines3.common.utils import polyak_update, safe_mean
 from torch.autograd.profiler import record_function
 
 from sb3_mpac.common.buffers import MultiObjectiveReplayBuffer, MultiObjectiveReplayBufferSamples
+from sb3_mpac.common.graphs import CapturedStep
 from sb3_mpac.common.influence import composite_q, fixed_weights, influence_weights, per_head_action_grads
 from sb3_mpac.common.mpo import (
     action_penalty,
@@ -41,6 +42,20 @@ SelfMPAC = TypeVar("SelfMPAC", bound="MPAC")
 
 SAFETY_MODES = ("crpo", "lagrangian", None)
 WEIGHTINGS = ("influence", "fixed")
+
+
+class UpdateNoise(NamedTuple):
+    """
+    The random numbers of one update, drawn before it from the global torch RNG in Algorithm 1's
+    order (so an update is a function of its sample and its noise, which is what a CUDA graph needs).
+    """
+
+    #: ``U[0, 1)`` of the perturbed next states, ``(n, B, d)``; ``(0, B, d)`` when not robust
+    perturbation: th.Tensor
+    #: ``N(0, 1)`` of the target actor's next actions, ``(n * B, A)`` (``(B, A)`` when not robust)
+    target_action: th.Tensor
+    #: ``N(0, 1)`` of the E-step's N sampled actions, ``(N, B, A)``
+    e_step: th.Tensor
 
 
 class MPAC(OffPolicyAlgorithm):
@@ -112,6 +127,9 @@ class MPAC(OffPolicyAlgorithm):
     :param robust: Risk-aware targets over perturbed next states; ``False`` gives the plain TD target
         with the real next state (MPO, CRPO, VD-Safe)
     :param lagrangian_lr: Adam learning rate of the Lagrange multiplier (``safety="lagrangian"``)
+    :param cuda_graph: Capture one gradient update in a CUDA graph and replay it
+        (``sb3_mpac.common.graphs``): needs a CUDA device and a constant learning rate; the
+        optimizers become ``capturable``. Same computation as eager updates
     :param replay_buffer_kwargs: Keyword arguments of the replay buffer
     :param optimize_memory_usage: SB3's memory-efficient replay buffer variant
     :param policy_kwargs: Additional arguments of the policy (e.g. ``net_arch=[16, 16]``)
@@ -164,6 +182,7 @@ class MPAC(OffPolicyAlgorithm):
         use_vector_reward: bool = True,
         robust: bool = True,
         lagrangian_lr: float = 1e-3,
+        cuda_graph: bool = False,
         replay_buffer_kwargs: dict[str, Any] | None = None,
         optimize_memory_usage: bool = False,
         policy_kwargs: dict[str, Any] | None = None,
@@ -220,6 +239,8 @@ class MPAC(OffPolicyAlgorithm):
         self.use_vector_reward = use_vector_reward
         self.robust = robust
         self.lagrangian_lr = lagrangian_lr
+        self.cuda_graph = cuda_graph
+        self._captured_update: CapturedStep | None = None
         self.ep_cost_buffer: deque | None = None
         self._ep_cost_running: np.ndarray | None = None
         # Resolved at construction when an env is given; restored from the zip on load
@@ -264,6 +285,8 @@ class MPAC(OffPolicyAlgorithm):
                 f"fixed_weights={self.fixed_weights!r} needs weighting='fixed', got {self.weighting!r}"
             )
         parse_risk(self.cost_risk)
+        if not isinstance(self.cuda_graph, bool):
+            raise TypeError(f"cuda_graph must be a bool, got {self.cuda_graph!r}")
         # The budget conversion validates cost_limit, cost_horizon and gamma
         discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
 
@@ -363,6 +386,36 @@ class MPAC(OffPolicyAlgorithm):
             self._fixed_phi = fixed_weights(weights, m, device=device)
         self.cost_budget = discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
         self._stat_names = self._make_stat_names()
+        self._configure_capture()
+
+    def _optimizers(self) -> list[th.optim.Optimizer]:
+        return [self.actor.optimizer, self.critic.optimizer, self.dual_optimizer, self.lagrange_optimizer]
+
+    def _configure_capture(self) -> None:
+        """Set up (or switch off) the CUDA graph of ``cuda_graph``; also after loading parameters."""
+        self._captured_update = None
+        if self.cuda_graph:
+            if self.device.type != "cuda":
+                raise ValueError(
+                    f"cuda_graph=True needs a CUDA device, got device {self.device}; to continue a "
+                    "saved model on this device load it with custom_objects={'cuda_graph': False}"
+                )
+            rates = {float(self.lr_schedule(progress)) for progress in (1.0, 0.75, 0.5, 0.25, 0.0)}
+            if len(rates) > 1:
+                raise ValueError(
+                    "cuda_graph=True needs a constant learning_rate (it is baked into the graph), got "
+                    f"a schedule with values {sorted(rates)}"
+                )
+            self._captured_update = CapturedStep(self._update_from_tensors)
+        # Optimizer state stays where the graph can update it (or back to the default when off)
+        for optimizer in self._optimizers():
+            for group in optimizer.param_groups:
+                group["capturable"] = self.cuda_graph
+
+    def set_parameters(self, *args: Any, **kwargs: Any) -> None:
+        # Loaded optimizer states are new tensors (and carry the saved capturable flags): capture again
+        super().set_parameters(*args, **kwargs)
+        self._configure_capture()
 
     def _create_aliases(self) -> None:
         self.actor = self.policy.actor
@@ -393,7 +446,11 @@ class MPAC(OffPolicyAlgorithm):
         for _ in range(gradient_steps):
             with record_function("mpac/sample"):
                 data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
-            stats = self._update(data)
+                noise = self._draw_noise(data.actions.shape[0])
+            if self._captured_update is not None:
+                stats = self._captured_update(*self._as_tensors(data), *noise)
+            else:
+                stats = self._update(data, noise)
             total = stats if total is None else total + stats
         self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
@@ -403,9 +460,32 @@ class MPAC(OffPolicyAlgorithm):
             for name, value in zip(self._stat_names, (total / gradient_steps).tolist(), strict=True):
                 self.logger.record(f"train/{name}", value)
 
-    def _update(self, data: MultiObjectiveReplayBufferSamples) -> th.Tensor:
+    def _draw_noise(self, batch: int) -> UpdateNoise:
+        """The random numbers of one update on ``batch`` transitions (see :class:`UpdateNoise`)."""
+        n = self.n_perturbations if self.robust else 0
+        obs_dim, action_dim, device = self.critic.obs_dim, self.actor.action_dim, self.device
+        return UpdateNoise(
+            perturbation=th.rand((n, batch, obs_dim), device=device),
+            target_action=th.randn((max(n, 1) * batch, action_dim), device=device),
+            e_step=th.randn((self.n_action_samples, batch, action_dim), device=device),
+        )
+
+    @staticmethod
+    def _as_tensors(data: MultiObjectiveReplayBufferSamples) -> tuple[th.Tensor, ...]:
+        if not all(isinstance(value, th.Tensor) for value in data):
+            raise ValueError("cuda_graph=True needs tensor observations (no dict observation spaces)")
+        return tuple(data)
+
+    def _update_from_tensors(self, *tensors: th.Tensor) -> th.Tensor:
+        """:meth:`_update` on the flat tensors of a sample and its noise (what the CUDA graph captures)."""
+        n_fields = len(MultiObjectiveReplayBufferSamples._fields)
+        data = MultiObjectiveReplayBufferSamples(*tensors[:n_fields])
+        return self._update(data, UpdateNoise(*tensors[n_fields:]))
+
+    def _update(self, data: MultiObjectiveReplayBufferSamples, noise: UpdateNoise) -> th.Tensor:
         """
-        One gradient update (Algorithm 1, lines 3-8); returns its statistics as one tensor.
+        One gradient update (Algorithm 1, lines 3-8) on a sample and its pre-drawn ``noise``; returns
+        its statistics as one tensor.
 
         The phases are marked with ``record_function`` ranges ``mpac/<phase>`` (sample, targets,
         critic_step, influence, e_step, safety, m_step, ema) for ``torch.profiler`` and
@@ -414,29 +494,30 @@ class MPAC(OffPolicyAlgorithm):
         with record_function("mpac/sample"):
             obs = self.policy.obs_features(data.observations)
             next_obs = self.policy.obs_features(data.next_observations)
-        critic_losses = self._critic_step(obs, data, next_obs)
+        critic_losses = self._critic_step(obs, data, next_obs, noise)
         with record_function("mpac/influence"):
             phi = self._component_weights(obs)
-        policy_stats = self._policy_step(obs, phi)
+        policy_stats = self._policy_step(obs, phi, noise.e_step)
         with record_function("mpac/ema"):
             polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
             polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
         return th.cat([critic_losses.sum().view(1), critic_losses.detach(), policy_stats, phi.mean(dim=1)])
 
     def _critic_step(
-        self, obs: th.Tensor, data: MultiObjectiveReplayBufferSamples, next_obs: th.Tensor
+        self, obs: th.Tensor, data: MultiObjectiveReplayBufferSamples, next_obs: th.Tensor, noise: UpdateNoise
     ) -> th.Tensor:
         """Risk-aware TD targets (Eq. 7, 8, 29) for all heads and one critic step; per-head losses (H,)."""
         batch = obs.shape[0]
         with th.no_grad(), record_function("mpac/targets"):
             if self.robust:
-                n, eps = self.n_perturbations, self.perturbation_epsilon
-                next_states = perturb_next_states(obs, next_obs, n, eps)  # (n, B, d)
+                n, eps, uniform = self.n_perturbations, self.perturbation_epsilon, noise.perturbation
+                next_states = perturb_next_states(obs, next_obs, n, eps, uniform=uniform)  # (n, B, d)
             else:
                 next_states = next_obs.unsqueeze(0)
             n_samples = next_states.shape[0]
             flat = next_states.reshape(n_samples * batch, -1)
-            q_next = self.critic_target.heads(flat, self.actor_target.sample(flat))  # (H, n_critics, n * B)
+            next_actions = self.actor_target.sample(flat, noise=noise.target_action)
+            q_next = self.critic_target.heads(flat, next_actions)  # (H, n_critics, n * B)
             q_next = self._twin_reduce(q_next).view(-1, n_samples, batch)  # (H, n, B)
             rho = risk_aggregate(q_next, self._risk_weights, self._higher_is_worse)  # (H, B)
             rewards = th.cat([data.vector_rewards, data.costs], dim=1).T  # (H, B)
@@ -469,12 +550,12 @@ class MPAC(OffPolicyAlgorithm):
         grads = per_head_action_grads(reward_heads, obs, mean, m)
         return influence_weights(grads, self.influence_tau, self.influence_iters)
 
-    def _policy_step(self, obs: th.Tensor, phi: th.Tensor) -> th.Tensor:
+    def _policy_step(self, obs: th.Tensor, phi: th.Tensor, e_step_noise: th.Tensor) -> th.Tensor:
         """E-step on the composite (or safe) objective and the M-step with KL duals (App. D.4)."""
         batch, n_actions = obs.shape[0], self.n_action_samples
         with th.no_grad(), record_function("mpac/e_step"):
             mean_t, std_t = self.actor_target(obs)
-            actions = mean_t + std_t * th.randn((n_actions, *mean_t.shape), device=obs.device)  # (N, B, A)
+            actions = mean_t + std_t * e_step_noise  # (N, B, A)
             q = self.critic_target.heads(obs, actions.reshape(n_actions * batch, -1))
             q = self._twin_reduce(q).view(-1, n_actions, batch)  # (H, N, B)
             q_reward, q_cost = composite_q(q[:-1], phi), q[-1]  # Eq. 11; (N, B) each
@@ -598,6 +679,7 @@ class MPAC(OffPolicyAlgorithm):
             "_higher_is_worse",
             "_fixed_phi",
             "_stat_names",
+            "_captured_update",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:

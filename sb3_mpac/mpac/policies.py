@@ -67,11 +67,22 @@ class GaussianActor(nn.Module):
         mean, raw_std = self.head(self.latent(obs)).chunk(2, dim=-1)
         return mean, F.softplus(raw_std) * self.std_scale + MIN_STD
 
-    def sample(self, obs: th.Tensor, n_samples: int | None = None) -> th.Tensor:
-        """Reparameterized samples ``(B, A)`` or ``(n_samples, B, A)`` (global torch RNG)."""
+    def sample(
+        self, obs: th.Tensor, n_samples: int | None = None, noise: th.Tensor | None = None
+    ) -> th.Tensor:
+        """
+        Reparameterized samples ``mean + std * noise``, ``(B, A)`` or ``(n_samples, B, A)``.
+
+        :param noise: standard normal draws of the output's shape; ``None`` draws them from the
+            global torch RNG (the update passes pre-drawn noise, see ``MPAC._draw_noise``)
+        """
         mean, std = self(obs)
-        shape = mean.shape if n_samples is None else (n_samples, *mean.shape)
-        return mean + std * th.randn(shape, device=mean.device, dtype=mean.dtype)
+        shape = mean.shape if n_samples is None else th.Size((n_samples, *mean.shape))
+        if noise is None:
+            noise = th.randn(shape, device=mean.device, dtype=mean.dtype)
+        elif noise.shape != shape:
+            raise ValueError(f"noise must have shape {tuple(shape)}, got {tuple(noise.shape)}")
+        return mean + std * noise
 
 
 def ensemble_matmul(x: th.Tensor, weight: th.Tensor) -> th.Tensor:
