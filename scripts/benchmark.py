@@ -20,7 +20,8 @@ heads + a cost head, n = 5 perturbed next states, N = 20 action samples, batch 2
 - overhead outside the arithmetic = update time - bound time, in percent; and, separately, the
   fixed per-update cost of Python, dispatch and SB3 bookkeeping, measured as the time of the same
   update with 8-unit networks and batch 8 (all arithmetic negligible);
-- a per-phase breakdown of one update from the ``record_function`` ranges in ``MPAC._update``;
+- a per-phase breakdown of one update from the ``record_function`` ranges in ``MPAC._update``, and
+  the number of (non-view) ATen ops per update, about one kernel launch each on a GPU;
 - each ablation (MPO, CRPO, VDSafe, RAMU): updates/s and FLOPs.
 
 Prints a readable table and one JSON line (``--json-only``: the JSON line only).
@@ -28,6 +29,7 @@ Prints a readable table and one JSON line (``--json-only``: the JSON line only).
     python scripts/benchmark.py                  # a few minutes
     python scripts/benchmark.py --seconds 2      # quick check, about 1-2 minutes
     python scripts/benchmark.py --compile        # also MPAC with the compiled target critic
+    python scripts/benchmark.py --device cuda --cuda-graph   # on a GPU, eager and graph-captured
 """
 
 from __future__ import annotations
@@ -100,6 +102,7 @@ def fill_buffer(model: Any, n_steps: int, seed: int = 0) -> float:
 
 def make_mpac(cls: type[MPAC], env_id: str, device: str, **kwargs: Any) -> MPAC:
     policy_kwargs = dict(net_arch=kwargs.pop("net_arch", WIDTHS), compile_critic=kwargs.pop("compile", False))
+    kwargs.setdefault("cuda_graph", False)
     model = cls(
         "MlpPolicy",
         env_id,
@@ -199,6 +202,27 @@ class MatmulRecorder(TorchDispatchMode):
             recorded = tuple(sorted((key, _layout(value, args)) for key, value in kwargs.items()))
             self.calls[(func, signature, recorded)] += 1
         return func(*args, **kwargs)
+
+
+class OpCounter(TorchDispatchMode):
+    """Counts the ATen ops that run under it, views (no kernel of their own) left out."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.n_ops = 0
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):  # noqa: ANN001
+        if not func.is_view:
+            self.n_ops += 1
+        return func(*args, **(kwargs or {}))
+
+
+def ops_per_update(model: Any) -> int:
+    """Non-view ATen ops of one update: on a GPU about one kernel launch each (what a graph saves)."""
+    counter = OpCounter()
+    with counter:
+        model.train(1, model.batch_size)
+    return counter.n_ops
 
 
 def matmul_flops(func: Any, signature: tuple) -> int:
@@ -421,6 +445,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     result["fraction_of_bound_best"] = bound["bound_s"] * timing["ups_best"]
     result["overhead_outside_matmul_pct"] = 100.0 * (1.0 - bound["bound_s"] / update_s)
     result["interleaved"] = interleaved_fraction(model, args.rounds, args.seconds, args.repeats)
+    result["ops_per_update"] = ops_per_update(model)
     members = model.critic.n_members
     rows = {"B": BATCH, "nB": model.n_perturbations * BATCH, "NB": model.n_action_samples * BATCH}
     result["ensemble_gflops"] = ensemble_shape_throughput(members, rows, device, args.repeats)
@@ -431,6 +456,15 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     result["fixed_overhead_s"] = tiny_s
     result["fixed_overhead_pct"] = 100.0 * tiny_s / update_s
     del model, tiny
+    if args.cuda_graph:
+        graphed = make_mpac(MPAC, args.env, args.device, cuda_graph=True)
+        fill_buffer(graphed, fill)
+        graphed.train(4, graphed.batch_size)  # 3 eager warm-ups and the capture
+        graphed_timing = time_updates(graphed, args.seconds)
+        result["mpac_cuda_graph_ups"] = graphed_timing["ups"]
+        result["mpac_cuda_graph_ups_best"] = graphed_timing["ups_best"]
+        result["fraction_of_bound_cuda_graph"] = bound["bound_s"] * graphed_timing["ups"]
+        del graphed
     if args.compile:
         compiled = make_mpac(MPAC, args.env, args.device, compile=True)
         fill_buffer(compiled, fill)
@@ -483,6 +517,12 @@ def table(r: dict[str, Any]) -> str:
             f"| MPAC updates/s, compile_critic=True (compiling took {r['compiled_warmup_s']:.0f} s) | "
             f"{r['mpac_compiled_ups']:.2f} ({100 * r['fraction_of_bound_compiled']:.0f}% of the bound) |"
         )
+    if "mpac_cuda_graph_ups" in r:
+        lines.append(
+            f"| MPAC updates/s, cuda_graph=True (median; best) | {r['mpac_cuda_graph_ups']:.1f}; "
+            f"{r['mpac_cuda_graph_ups_best']:.1f} "
+            f"({100 * r['fraction_of_bound_cuda_graph']:.0f}% of the bound) |"
+        )
     if "sac_ups" in r:
         lines.append(f"| SB3 SAC updates/s (3x256, same batch/threads) | {r['sac_ups']:.1f} |")
         lines.append(f"| SAC GFLOP/update | {r['sac_gflop_per_update']:.3f} |")
@@ -502,6 +542,7 @@ def table(r: dict[str, Any]) -> str:
         f"| overhead outside matmuls (update - bound) | {r['overhead_outside_matmul_pct']:.0f}% |",
         f"| fixed overhead (Python, dispatch, SB3; 8-unit nets, batch 8) | "
         f"{1e3 * r['fixed_overhead_s']:.1f} ms = {r['fixed_overhead_pct']:.1f}% |",
+        f"| ATen ops per update, views left out (about one GPU kernel launch each) | {r['ops_per_update']} |",
         "",
         "| ensemble bmm shape (E, rows, 256) x (256, 256) | GFLOP/s |",
         "|---|---|",
@@ -544,9 +585,14 @@ def main() -> None:
     parser.add_argument(
         "--compile", action="store_true", help="also time MPAC with policy_kwargs compile_critic=True"
     )
+    parser.add_argument(
+        "--cuda-graph", action="store_true", help="also time MPAC with cuda_graph=True (CUDA devices only)"
+    )
     args = parser.parse_args()
     if args.seconds <= 0:
         raise ValueError(f"--seconds must be > 0, got {args.seconds}")
+    if args.cuda_graph and not args.device.startswith("cuda"):
+        raise ValueError(f"--cuda-graph needs a CUDA --device, got {args.device!r}")
     for name in ("repeats", "rounds"):
         if getattr(args, name) < 1:
             raise ValueError(f"--{name} must be a positive integer, got {getattr(args, name)}")

@@ -1,0 +1,64 @@
+"""scripts/benchmark.py's measuring pieces on a tiny model: the bound replays every counted product,
+the interleaved rounds, the op count, and the argument checks (the timings themselves are not tested)."""
+
+import sys
+
+import pytest
+import torch as th
+from script_loader import load_script
+
+from sb3_mpac.mpac import MPAC
+
+benchmark = load_script("benchmark")
+
+
+@pytest.fixture(scope="module")
+def model():
+    model = benchmark.make_mpac(MPAC, "SafePointMass-v0", "cpu", net_arch=[8, 8], batch_size=16)
+    benchmark.fill_buffer(model, 40)
+    return model
+
+
+def test_bound_replays_exactly_the_counted_products(model):
+    counted = benchmark.counted_flops(model)
+    assert counted == benchmark.analytic_flops(model)["total"]
+    bound = benchmark.hardware_bound(model, repeats=1)
+    assert bound["bound_flops"] == counted
+    assert bound["bound_s"] > 0 and bound["n_products"] >= bound["n_distinct_products"] > 5
+
+
+def test_interleaved_rounds_give_one_fraction_each(model):
+    result = benchmark.interleaved_fraction(model, rounds=3, seconds=0.3, repeats=1)
+    assert len(result["rounds"]) == len(result["update_s"]) == len(result["bound_s"]) == 3
+    rounds = zip(result["rounds"], result["update_s"], result["bound_s"], strict=True)
+    for fraction, update_s, bound_s in rounds:
+        assert fraction == pytest.approx(bound_s / update_s)
+    assert result["min"] <= result["median"] <= result["max"]
+
+
+def test_op_counter_leaves_views_out():
+    counter = benchmark.OpCounter()
+    x = th.ones(4, 4)
+    with counter:
+        y = (x.view(16) + 1).reshape(4, 4).t()  # one add, the rest are views
+        y.sum()
+    assert counter.n_ops == 2
+
+
+def test_ops_per_update_is_stable(model):
+    assert benchmark.ops_per_update(model) == benchmark.ops_per_update(model) > 100
+
+
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["--cuda-graph"], "--cuda-graph needs a CUDA --device, got 'cpu'"),
+        (["--rounds", "0"], "--rounds must be a positive integer"),
+        (["--seconds", "0"], "--seconds must be > 0"),
+        (["--threads", "two"], "--threads must be 'auto' or a positive integer"),
+    ],
+)
+def test_bad_arguments(monkeypatch, argv, match):
+    monkeypatch.setattr(sys, "argv", ["benchmark.py", *argv])
+    with pytest.raises(ValueError, match=match):
+        benchmark.main()
