@@ -200,8 +200,8 @@ def test_update_is_a_function_of_its_sample_and_noise():
     th.testing.assert_close(params(a), params(b))
     # ... and the noise is used: other noise, another update
     c = tiny(learning_starts=100)
-    other = c._draw_noise(32)
-    assert not th.allclose(c._update(data, other), stats_a)
+    c._update(data, c._draw_noise(32))
+    assert not th.equal(params(c), params(a))
     # Without perturbations the target actor needs one noise row per transition
     plain = tiny(robust=False)._draw_noise(32)
     assert plain.perturbation.shape == (0, 32, 4) and plain.target_action.shape == (32, 2)
