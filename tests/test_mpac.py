@@ -185,7 +185,9 @@ def test_nan_reward_and_vector_length_mismatch_raise_during_learn():
 
 def test_update_is_a_function_of_its_sample_and_noise():
     # Same sample and same pre-drawn noise from two different RNG states: the same update
-    a, b = tiny(learning_starts=100), tiny(learning_starts=100)
+    # SGD: a first Adam step is about lr * sign(grad), which would hide the noise's effect below
+    sgd = dict(learning_starts=100, policy_kwargs=dict(net_arch=[16, 16], optimizer_class=th.optim.SGD))
+    a, b = tiny(**sgd), tiny(**sgd)
     a.learn(60)  # fills a's buffer, no update yet: a and b still have the same parameters
     th.testing.assert_close(params(a), params(b))
     data = a.replay_buffer.sample(32)
@@ -199,7 +201,8 @@ def test_update_is_a_function_of_its_sample_and_noise():
     th.testing.assert_close(stats_a, stats_b)
     th.testing.assert_close(params(a), params(b))
     # ... and the noise is used: other noise, another update
-    c = tiny(learning_starts=100)
+    c = tiny(**sgd)
+    th.manual_seed(123)  # (constructing a model with seed 0 re-seeds the global RNG)
     c._update(data, c._draw_noise(32))
     assert not th.equal(params(c), params(a))
     # Without perturbations the target actor needs one noise row per transition
