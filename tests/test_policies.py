@@ -164,3 +164,13 @@ def test_adam_is_fused_unless_configured():
     assert policy.optimizer_kwargs == dict(foreach=True)  # saved as given
     sgd = make_policy(optimizer_class=th.optim.SGD).actor.optimizer
     assert "fused" not in sgd.defaults or not sgd.defaults["fused"]
+
+
+def test_fused_kernels_option_is_checked():
+    with pytest.raises(TypeError, match="fused_kernels must be a bool"):
+        make_policy(fused_kernels="yes")
+    with pytest.raises(ValueError, match="fused_kernels and compile_critic"):
+        make_policy(fused_kernels=True, compile_critic=True)
+    policy = make_policy(fused_kernels=True)
+    assert policy.critic_target.fused_kernels and not policy.critic.fused_kernels
+    assert make_policy()._get_constructor_parameters()["fused_kernels"] is False

@@ -241,7 +241,9 @@ class Reference:
 # ---------------------------------------------------------------------------------------- tests
 
 
-def make_model(cls=MPAC, optimizer=th.optim.SGD, cost_bias=None, compile_critic=False, **kwargs) -> MPAC:
+def make_model(
+    cls=MPAC, optimizer=th.optim.SGD, cost_bias=None, compile_critic=False, fused_kernels=False, **kwargs
+) -> MPAC:
     model = cls(
         "MlpPolicy",
         SafePointMassEnv(),
@@ -252,7 +254,12 @@ def make_model(cls=MPAC, optimizer=th.optim.SGD, cost_bias=None, compile_critic=
         n_perturbations=N_PERT,
         buffer_size=500,
         learning_rate=0.05 if optimizer is th.optim.SGD else 1e-3,
-        policy_kwargs=dict(net_arch=ARCH, optimizer_class=optimizer, compile_critic=compile_critic),
+        policy_kwargs=dict(
+            net_arch=ARCH,
+            optimizer_class=optimizer,
+            compile_critic=compile_critic,
+            fused_kernels=fused_kernels,
+        ),
         seed=0,
         **kwargs,
     )
@@ -331,6 +338,16 @@ def test_compiled_target_critic_matches_reference(tmp_path):
     obs = th.randn(5, 4)
     with th.no_grad():
         th.testing.assert_close(loaded.critic_target(obs, obs[:, :2]), model.critic_target(obs, obs[:, :2]))
+
+
+def test_fused_cpu_kernels_match_reference(tmp_path):
+    model = make_model(fused_kernels=True)
+    model.critic_target.max_chunk_rows = 16  # chunked and fused
+    assert model.critic_target.fused_kernels
+    run_and_compare(model)
+    model.save(tmp_path / "fused")
+    loaded = MPAC.load(tmp_path / "fused", env=SafePointMassEnv())
+    assert loaded.policy.fused_kernels and loaded.critic_target.fused_kernels
 
 
 def test_fixed_weights_without_perturbations_match_reference():

@@ -358,6 +358,11 @@ class MPAC(OffPolicyAlgorithm):
         self.policy_kwargs.update(n_heads=m + 1, n_critics=self.n_critics)
         super()._setup_model()
         self._create_aliases()
+        if self.policy.fused_kernels and self.device.type != "cpu":
+            raise ValueError(
+                f"policy_kwargs fused_kernels=True runs CPU kernels, but the device is {self.device}; "
+                "use cuda_graph=True on a GPU instead"
+            )
 
         device, action_dim = self.device, int(np.prod(self.action_space.shape))
         # E-step temperatures (solved in closed form every update, warm-started) as device tensors

@@ -21,6 +21,8 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, Flatten
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
+from sb3_mpac.common import cpu_kernels
+
 #: Actor std = softplus(raw) * INIT_STD / softplus(0) + MIN_STD, so it starts near 0.3 (facts 4)
 INIT_STD = 0.3
 MIN_STD = 1e-3
@@ -186,6 +188,8 @@ class EnsembleCritic(nn.Module):
 
     #: Rows per member of one no-grad chunk (E x rows x 256 floats = 4 MiB for E = 8, rows = 512)
     max_chunk_rows: int = 512
+    #: No-grad path on a CPU: the element-wise work of each layer in one fused kernel (cpu_kernels)
+    fused_kernels: bool = False
 
     def __init__(self, obs_dim: int, action_dim: int, n_heads: int, n_critics: int, net_arch: list[int]):
         super().__init__()
@@ -208,6 +212,16 @@ class EnsembleCritic(nn.Module):
         # Scratch buffers of the eager no-grad path, reused across chunks and calls (see _scratch)
         self._workspace: dict[int, th.Tensor] = {}
         self._no_grad_forward = self._forward_workspace
+
+    def use_fused_kernels(self, enable: bool = True) -> None:
+        """
+        Run the element-wise work of no-grad calls on CPU float32 tensors through
+        ``sb3_mpac.common.cpu_kernels`` (built now if needed, which raises a clear error without a
+        compiler), or through eager PyTorch again.
+        """
+        if enable:
+            cpu_kernels.load()
+        self.fused_kernels = enable
 
     def compile_no_grad(self, enable: bool = True) -> None:
         """
@@ -313,13 +327,20 @@ class EnsembleCritic(nn.Module):
         per_member = actions if actions.dim() == 3 else actions.expand(n, *actions.shape)
         th.baddbmm(h, per_member, self.first_act[:n], out=h)  # (not baddbmm_: FLOP counters skip it)
         norm = self.first_norm
-        # (native_layer_norm.out computes into a temporary and copies: slower than a new buffer)
-        normalized = F.layer_norm(h, (width,), norm._unit_weight, norm._zero_bias, norm.eps)
-        h = th.addcmul(norm.bias[:n], normalized, norm.weight[:n], out=normalized).tanh_()
+        fused = self.fused_kernels and h.device.type == "cpu" and h.dtype == th.float32
+        if fused:  # layer norm, affine and tanh in one pass per row
+            h = cpu_kernels.ln_affine_tanh_(h, norm.weight[:n], norm.bias[:n], norm.eps)
+        else:
+            # (native_layer_norm.out computes into a temporary and copies: slower than a new buffer)
+            normalized = F.layer_norm(h, (width,), norm._unit_weight, norm._zero_bias, norm.eps)
+            h = th.addcmul(norm.bias[:n], normalized, norm.weight[:n], out=normalized).tanh_()
         slot = 1
         for layer in self.hidden:
             slot = 1 - slot  # ping-pong between the two activation buffers
             out = self._scratch(slot, (n, rows, layer.weight.shape[-1]), h)
+            if fused:  # bias and ELU in one pass per row
+                h = cpu_kernels.bias_elu_(th.bmm(h, layer.weight[:n], out=out), layer.bias[:n])
+                continue
             h = th.baddbmm(layer.bias[:n], h, layer.weight[:n], out=out)
             tmp = self._scratch(4, h.shape, h)
             # ELU in place (elu_): max(x, exp(min(x, 0)) - 1)
@@ -352,6 +373,9 @@ class MPACPolicy(BasePolicy):
     :param compile_critic: Run the target critic's no-grad evaluations (TD targets, E-step) through
         ``torch.compile`` (:meth:`EnsembleCritic.compile_no_grad`); off by default because the first
         updates then spend tens of seconds compiling
+    :param fused_kernels: On a CPU, do the element-wise work of those evaluations in fused C++
+        kernels (``sb3_mpac.common.cpu_kernels``; needs a C++ compiler and ninja, built once in about
+        20 s); off by default. CPU only (``MPAC`` refuses it on other devices)
     """
 
     actor: GaussianActor
@@ -373,6 +397,7 @@ class MPACPolicy(BasePolicy):
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
         compile_critic: bool = False,
+        fused_kernels: bool = False,
     ):
         super().__init__(
             observation_space,
@@ -408,6 +433,11 @@ class MPACPolicy(BasePolicy):
         if not isinstance(compile_critic, bool):
             raise TypeError(f"compile_critic must be a bool, got {compile_critic!r}")
         self.compile_critic = compile_critic
+        if not isinstance(fused_kernels, bool):
+            raise TypeError(f"fused_kernels must be a bool, got {fused_kernels!r}")
+        if fused_kernels and compile_critic:
+            raise ValueError("fused_kernels and compile_critic both replace the eager no-grad path: pick one")
+        self.fused_kernels = fused_kernels
         self._build(lr_schedule)
 
     def _build(self, lr_schedule: Schedule) -> None:
@@ -424,6 +454,8 @@ class MPACPolicy(BasePolicy):
         self.critic_target.load_state_dict(self.critic.state_dict())
         if self.compile_critic:
             self.critic_target.compile_no_grad()
+        if self.fused_kernels:
+            self.critic_target.use_fused_kernels()
         self.actor_target.requires_grad_(False)
         self.critic_target.requires_grad_(False)
         lr, kwargs = lr_schedule(1), self._optimizer_kwargs()
@@ -452,6 +484,7 @@ class MPACPolicy(BasePolicy):
                 n_heads=self.n_heads,
                 n_critics=self.n_critics,
                 compile_critic=self.compile_critic,
+                fused_kernels=self.fused_kernels,
                 lr_schedule=self._dummy_schedule,  # dummy lr schedule, not needed for loading policy alone
                 features_extractor_class=self.features_extractor_class,
                 features_extractor_kwargs=self.features_extractor_kwargs,

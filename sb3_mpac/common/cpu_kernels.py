@@ -1,0 +1,125 @@
+"""Fused CPU kernels of the critic's no-grad path (``MPACPolicy(fused_kernels=True)``, issue 4).
+
+On a CPU the E-step's element-wise work runs at memory speed: eager PyTorch makes one pass over the
+``(E, rows, 256)`` activations per operation (bias, clamp, exp, subtract, maximum for one ELU layer;
+layer norm, affine, tanh for the first). These two kernels do each layer's element-wise work in one
+pass per row, while the row is in the L1 cache:
+
+- :func:`bias_elu_`: ``h <- elu(h + bias)`` (``max(x, exp(min(x, 0)) - 1)``, as ``policies.elu_``);
+- :func:`ln_affine_tanh_`: ``h <- tanh(layer_norm(h) * gamma + beta)`` (biased variance, as
+  ``F.layer_norm``).
+
+They are compiled on first use with ``torch.utils.cpp_extension.load_inline`` (a C++ compiler and
+ninja are needed; about 20 s once, then cached by torch in ``~/.cache/torch_extensions``), with
+``-O3 -march=native -ffast-math``: results equal the eager formulas to a few float32 ulps, not bit for
+bit (``tests/test_cpu_kernels.py``). Rows run in parallel on torch's intra-op threads.
+"""
+
+from __future__ import annotations
+
+from types import ModuleType
+
+import torch as th
+
+_SOURCE = r"""
+#include <torch/extension.h>
+#include <ATen/Parallel.h>
+#include <cmath>
+
+// h (E, R, W) contiguous float32, bias (E, 1, W) contiguous: h <- elu(h + bias), in place
+void bias_elu_(torch::Tensor h, torch::Tensor bias) {
+  const int64_t E = h.size(0), R = h.size(1), W = h.size(2);
+  float* hp = h.data_ptr<float>();
+  const float* bp = bias.data_ptr<float>();
+  at::parallel_for(0, E * R, 16, [&](int64_t begin, int64_t end) {
+    for (int64_t row = begin; row < end; ++row) {
+      float* x = hp + row * W;
+      const float* b = bp + (row / R) * W;
+      #pragma omp simd
+      for (int64_t j = 0; j < W; ++j) {
+        const float v = x[j] + b[j];
+        x[j] = std::fmax(v, std::exp(std::fmin(v, 0.0f)) - 1.0f);
+      }
+    }
+  });
+}
+
+// h (E, R, W): h <- tanh(layer_norm(h) * gamma + beta), in place; gamma, beta (E, 1, W)
+void ln_affine_tanh_(torch::Tensor h, torch::Tensor gamma, torch::Tensor beta, double eps) {
+  const int64_t E = h.size(0), R = h.size(1), W = h.size(2);
+  float* hp = h.data_ptr<float>();
+  const float* gp = gamma.data_ptr<float>();
+  const float* bp = beta.data_ptr<float>();
+  const float feps = static_cast<float>(eps);
+  at::parallel_for(0, E * R, 16, [&](int64_t begin, int64_t end) {
+    for (int64_t row = begin; row < end; ++row) {
+      float* x = hp + row * W;
+      const float* g = gp + (row / R) * W;
+      const float* b = bp + (row / R) * W;
+      float sum = 0.0f;
+      #pragma omp simd reduction(+:sum)
+      for (int64_t j = 0; j < W; ++j) sum += x[j];
+      const float mean = sum / W;
+      float squares = 0.0f;
+      #pragma omp simd reduction(+:squares)
+      for (int64_t j = 0; j < W; ++j) { const float d = x[j] - mean; squares += d * d; }
+      const float rstd = 1.0f / std::sqrt(squares / W + feps);
+      #pragma omp simd
+      for (int64_t j = 0; j < W; ++j) x[j] = std::tanh((x[j] - mean) * rstd * g[j] + b[j]);
+    }
+  });
+}
+"""
+
+_module: ModuleType | None = None
+
+
+def load() -> ModuleType:
+    """The compiled kernels (built on the first call, then cached); a clear error if they cannot be built."""
+    global _module
+    if _module is None:
+        from torch.utils.cpp_extension import load_inline
+
+        try:
+            _module = load_inline(
+                "sb3_mpac_cpu_kernels",
+                cpp_sources=_SOURCE,
+                functions=["bias_elu_", "ln_affine_tanh_"],
+                extra_cflags=["-O3", "-march=native", "-ffast-math", "-fopenmp"],
+                extra_ldflags=["-fopenmp"],
+            )
+        except Exception as error:  # compiler, ninja or headers missing
+            raise RuntimeError(
+                "fused_kernels=True needs a C++ compiler (g++) and ninja (pip install ninja) to build "
+                f"sb3_mpac's CPU kernels; build failed with: {error}. Use fused_kernels=False instead."
+            ) from error
+    return _module
+
+
+def _check(h: th.Tensor, params: dict[str, th.Tensor]) -> None:
+    if h.device.type != "cpu" or h.dtype != th.float32 or h.dim() != 3 or not h.is_contiguous():
+        raise ValueError(
+            "h must be a contiguous float32 CPU tensor (E, rows, width), got "
+            f"{h.dtype} {h.device} shape {tuple(h.shape)} contiguous={h.is_contiguous()}"
+        )
+    expected = (h.shape[0], 1, h.shape[2])
+    for name, value in params.items():
+        if value.device != h.device or value.dtype != h.dtype or tuple(value.shape) != expected:
+            raise ValueError(
+                f"{name} must be a float32 CPU tensor of shape {expected}, got {value.dtype} {value.device} "
+                f"shape {tuple(value.shape)}"
+            )
+
+
+def bias_elu_(h: th.Tensor, bias: th.Tensor) -> th.Tensor:
+    """``h <- elu(h + bias)`` in place (no autograd); ``h`` ``(E, rows, W)``, ``bias`` ``(E, 1, W)``."""
+    _check(h, {"bias": bias})
+    load().bias_elu_(h, bias.contiguous())
+    return h
+
+
+def ln_affine_tanh_(h: th.Tensor, gamma: th.Tensor, beta: th.Tensor, eps: float) -> th.Tensor:
+    """``h <- tanh(layer_norm(h) * gamma + beta)`` in place (no autograd); gamma, beta ``(E, 1, W)``."""
+    _check(h, {"gamma": gamma, "beta": beta})
+    load().ln_affine_tanh_(h, gamma.contiguous(), beta.contiguous(), float(eps))
+    return h

@@ -1,0 +1,67 @@
+"""The fused CPU kernels (sb3_mpac.common.cpu_kernels) equal the eager formulas; the critic and one MPAC
+update with them equal the eager ones. The first test builds the kernels (about 20 s, then cached)."""
+
+import pytest
+import torch as th
+import torch.nn.functional as F
+
+from sb3_mpac.common import cpu_kernels
+from sb3_mpac.mpac.policies import EnsembleCritic
+
+
+def test_bias_elu_equals_eager():
+    th.manual_seed(0)
+    h = th.randn(3, 37, 19) * 4  # odd sizes: the vector loops' remainders; large negatives saturate
+    bias = th.randn(3, 1, 19)
+    expected = F.elu(h + bias)
+    out = cpu_kernels.bias_elu_(h, bias)
+    assert out is h  # in place
+    th.testing.assert_close(h, expected, rtol=1e-6, atol=3e-7)
+
+
+def test_ln_affine_tanh_equals_eager():
+    th.manual_seed(1)
+    h = th.randn(4, 29, 23) * 3 + 2
+    gamma, beta = th.randn(4, 1, 23), th.randn(4, 1, 23)
+    expected = th.tanh(F.layer_norm(h, (23,), eps=1e-5) * gamma + beta)
+    cpu_kernels.ln_affine_tanh_(h, gamma, beta, 1e-5)
+    th.testing.assert_close(h, expected, rtol=1e-5, atol=2e-6)
+    # A constant row: zero variance, the eps keeps it finite (layer norm gives 0, so tanh(beta))
+    const = th.full((1, 2, 23), 5.0)
+    cpu_kernels.ln_affine_tanh_(const, gamma[:1], beta[:1], 1e-5)
+    th.testing.assert_close(const, th.tanh(beta[:1]).expand(1, 2, 23))
+
+
+def test_bad_inputs_are_named():
+    h, bias = th.zeros(2, 4, 8), th.zeros(2, 1, 8)
+    with pytest.raises(ValueError, match="contiguous float32 CPU tensor"):
+        cpu_kernels.bias_elu_(h.transpose(1, 2), bias)
+    with pytest.raises(ValueError, match="contiguous float32 CPU tensor .*float64"):
+        cpu_kernels.bias_elu_(h.double(), bias)
+    with pytest.raises(ValueError, match=r"bias must be a float32 CPU tensor of shape \(2, 1, 8\)"):
+        cpu_kernels.bias_elu_(h, th.zeros(2, 8))
+    with pytest.raises(ValueError, match=r"beta must be .* shape \(2, 1, 8\)"):
+        cpu_kernels.ln_affine_tanh_(h, bias, th.zeros(1, 1, 8), 1e-5)
+
+
+def test_critic_with_fused_kernels_equals_eager_chunked_and_not():
+    th.manual_seed(2)
+    critic = EnsembleCritic(5, 2, n_heads=3, n_critics=2, net_arch=[16, 16, 16])
+    with th.no_grad():
+        for p in critic.parameters():
+            p.normal_()
+    obs, actions = th.randn(8, 5), th.randn(6 * 8, 2)  # 6 action batches per state (E-step shape)
+    with th.no_grad():
+        for chunk in (512, 16):
+            critic.max_chunk_rows = chunk
+            critic.use_fused_kernels(False)
+            eager = critic(obs, actions)
+            critic.use_fused_kernels(True)
+            fused = critic(obs, actions)
+            th.testing.assert_close(fused, eager, rtol=1e-5, atol=1e-5)
+            # Ordinary pairs as well (the TD targets' shape)
+            th.testing.assert_close(critic(obs, actions[:8]), eager[:, :8], rtol=1e-5, atol=1e-5)
+    # The autograd path is untouched: gradients still flow
+    q = critic(obs, actions[:8])
+    q.sum().backward()
+    assert critic.first_obs.grad is not None
