@@ -22,13 +22,16 @@ heads + a cost head, n = 5 perturbed next states, N = 20 action samples, batch 2
   update with 8-unit networks and batch 8 (all arithmetic negligible);
 - a per-phase breakdown of one update from the ``record_function`` ranges in ``MPAC._update``, and
   the number of (non-view) ATen ops per update, about one kernel launch each on a GPU;
-- each ablation (MPO, CRPO, VDSafe, RAMU): updates/s and FLOPs.
+- each ablation (MPO, CRPO, VDSafe, RAMU): updates/s and FLOPs;
+- on a CPU, MPAC with ``policy_kwargs fused_kernels=True`` (``sb3_mpac.common.cpu_kernels``):
+  updates/s and its own interleaved fraction of the bound (its products are recorded again).
 
 Prints a readable table and one JSON line (``--json-only``: the JSON line only).
 
     python scripts/benchmark.py                  # a few minutes
     python scripts/benchmark.py --seconds 2      # quick check, about 1-2 minutes
     python scripts/benchmark.py --compile        # also MPAC with the compiled target critic
+    python scripts/benchmark.py --no-fused-kernels   # skip MPAC with the fused CPU kernels
     python scripts/benchmark.py --device cuda --cuda-graph   # on a GPU, eager and graph-captured
 """
 
@@ -101,7 +104,11 @@ def fill_buffer(model: Any, n_steps: int, seed: int = 0) -> float:
 
 
 def make_mpac(cls: type[MPAC], env_id: str, device: str, **kwargs: Any) -> MPAC:
-    policy_kwargs = dict(net_arch=kwargs.pop("net_arch", WIDTHS), compile_critic=kwargs.pop("compile", False))
+    policy_kwargs = dict(
+        net_arch=kwargs.pop("net_arch", WIDTHS),
+        compile_critic=kwargs.pop("compile", False),
+        fused_kernels=kwargs.pop("fused_kernels", False),
+    )
     kwargs.setdefault("cuda_graph", False)
     model = cls(
         "MlpPolicy",
@@ -289,30 +296,31 @@ def hardware_bound(model: MPAC, repeats: int) -> dict[str, Any]:
     }
 
 
-def interleaved_fraction(model: MPAC, rounds: int, seconds: float, repeats: int) -> dict[str, Any]:
+def interleaved_fraction(
+    models: dict[str, MPAC], rounds: int, seconds: float, repeats: int
+) -> dict[str, dict[str, Any]]:
     """
-    Fraction of the bound measured in ``rounds`` alternating rounds: each round times updates for
-    ``seconds / rounds`` and then replays the update's products; the round's fraction is its bound
-    over its median update time. On a shared machine both numbers drift with the load, and they
-    drift together within a round, so the median over rounds is far steadier than one bound measured
-    minutes away from the update timing.
+    Fraction of the bound of each model, measured in ``rounds`` alternating rounds: each round times
+    every model's updates for ``seconds / rounds`` and then replays that model's products; a round's
+    fraction is its bound over its median update time. On a shared machine both numbers drift with
+    the load, and within a round they drift together, so the median over rounds is far steadier than
+    one bound measured minutes away from the update timing; models timed in the same rounds are
+    compared under the same conditions.
     """
-    calls = record_products(model)
-    fractions, update_s, bound_s = [], [], []
+    calls = {name: record_products(model) for name, model in models.items()}
+    out: dict[str, dict[str, Any]] = {name: {"rounds": [], "update_s": [], "bound_s": []} for name in models}
     for _ in range(rounds):
-        timing = time_updates(model, seconds / rounds)
-        bound = bound_seconds(calls, model.device, repeats)
-        update_s.append(timing["s_per_update"])
-        bound_s.append(bound)
-        fractions.append(bound / timing["s_per_update"])
-    return {
-        "median": statistics.median(fractions),
-        "min": min(fractions),
-        "max": max(fractions),
-        "rounds": fractions,
-        "update_s": update_s,
-        "bound_s": bound_s,
-    }
+        for name, model in models.items():
+            timing = time_updates(model, seconds / rounds)
+            bound = bound_seconds(calls[name], model.device, repeats)
+            out[name]["update_s"].append(timing["s_per_update"])
+            out[name]["bound_s"].append(bound)
+            out[name]["rounds"].append(bound / timing["s_per_update"])
+    for entry in out.values():
+        fractions = entry["rounds"]
+        entry.update(median=statistics.median(fractions), min=min(fractions), max=max(fractions))
+        entry["median_update_s"] = statistics.median(entry["update_s"])
+    return out
 
 
 def ensemble_shape_throughput(
@@ -444,7 +452,20 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     result["fraction_of_bound"] = bound["bound_s"] / update_s
     result["fraction_of_bound_best"] = bound["bound_s"] * timing["ups_best"]
     result["overhead_outside_matmul_pct"] = 100.0 * (1.0 - bound["bound_s"] / update_s)
-    result["interleaved"] = interleaved_fraction(model, args.rounds, args.seconds, args.repeats)
+    compared = {"eager": model}
+    if device.type == "cpu" and not args.no_fused_kernels:
+        compared["fused"] = make_mpac(MPAC, args.env, args.device, fused_kernels=True)
+        fill_buffer(compared["fused"], fill)
+    inter = interleaved_fraction(compared, args.rounds, args.seconds, args.repeats)
+    result["interleaved"] = inter["eager"]
+    if "fused" in inter:
+        fused = inter["fused"]
+        result["fused"] = {
+            "ups": 1.0 / fused["median_update_s"],
+            "speedup_over_eager": inter["eager"]["median_update_s"] / fused["median_update_s"],
+            "interleaved": fused,
+        }
+        del compared["fused"]
     result["ops_per_update"] = ops_per_update(model)
     members = model.critic.n_members
     rows = {"B": BATCH, "nB": model.n_perturbations * BATCH, "NB": model.n_action_samples * BATCH}
@@ -517,6 +538,15 @@ def table(r: dict[str, Any]) -> str:
             f"| MPAC updates/s, compile_critic=True (compiling took {r['compiled_warmup_s']:.0f} s) | "
             f"{r['mpac_compiled_ups']:.2f} ({100 * r['fraction_of_bound_compiled']:.0f}% of the bound) |"
         )
+    if "fused" in r:
+        fused = r["fused"]
+        lines += [
+            f"| MPAC updates/s, policy_kwargs fused_kernels=True (median of the rounds) | {fused['ups']:.2f} "
+            f"({fused['speedup_over_eager']:.2f}x eager in the same rounds) |",
+            f"| **fraction of the bound, fused_kernels=True, {len(fused['interleaved']['rounds'])} "
+            f"interleaved rounds** (median; range) | **{100 * fused['interleaved']['median']:.0f}%**; "
+            f"{100 * fused['interleaved']['min']:.0f}-{100 * fused['interleaved']['max']:.0f}% |",
+        ]
     if "mpac_cuda_graph_ups" in r:
         lines.append(
             f"| MPAC updates/s, cuda_graph=True (median; best) | {r['mpac_cuda_graph_ups']:.1f}; "
@@ -587,6 +617,11 @@ def main() -> None:
     )
     parser.add_argument(
         "--cuda-graph", action="store_true", help="also time MPAC with cuda_graph=True (CUDA devices only)"
+    )
+    parser.add_argument(
+        "--no-fused-kernels",
+        action="store_true",
+        help="on a CPU, skip timing MPAC with policy_kwargs fused_kernels=True",
     )
     args = parser.parse_args()
     if args.seconds <= 0:

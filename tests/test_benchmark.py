@@ -28,7 +28,7 @@ def test_bound_replays_exactly_the_counted_products(model):
 
 
 def test_interleaved_rounds_give_one_fraction_each(model):
-    result = benchmark.interleaved_fraction(model, rounds=3, seconds=0.3, repeats=1)
+    result = benchmark.interleaved_fraction({"a": model}, rounds=3, seconds=0.3, repeats=1)["a"]
     assert len(result["rounds"]) == len(result["update_s"]) == len(result["bound_s"]) == 3
     rounds = zip(result["rounds"], result["update_s"], result["bound_s"], strict=True)
     for fraction, update_s, bound_s in rounds:
