@@ -6,8 +6,9 @@ layer norm, affine, tanh for the first). These two kernels do each layer's eleme
 pass per row, while the row is in the L1 cache:
 
 - :func:`bias_elu_`: ``h <- elu(h + bias)`` (``max(x, exp(min(x, 0)) - 1)``, as ``policies.elu_``);
-- :func:`ln_affine_tanh_`: ``h <- tanh(layer_norm(h) * gamma + beta)`` (biased variance, as
-  ``F.layer_norm``).
+- :func:`ln_affine_tanh_`: ``h <- tanh(layer_norm(h [+ obs]) * gamma + beta)`` (biased variance, as
+  ``F.layer_norm``); the optional ``obs`` is the first layer's observation block, one row per state,
+  added to the action block of every sampled action (saves the copy of that block).
 
 They are compiled on first use with ``torch.utils.cpp_extension.load_inline`` (a C++ compiler and
 ninja are needed; about 20 s once, then cached by torch in ``~/.cache/torch_extensions``), with
@@ -44,10 +45,15 @@ void bias_elu_(torch::Tensor h, torch::Tensor bias) {
   });
 }
 
-// h (E, R, W): h <- tanh(layer_norm(h) * gamma + beta), in place; gamma, beta (E, 1, W)
-void ln_affine_tanh_(torch::Tensor h, torch::Tensor gamma, torch::Tensor beta, double eps) {
+// h (E, R, W): h <- tanh(layer_norm(h + obs) * gamma + beta), in place; gamma, beta (E, 1, W);
+// obs (E, B, W) with rows of W contiguous floats (any stride between members) is added to row r of
+// each member as obs row r % B; with_obs false skips it
+void ln_affine_tanh_(torch::Tensor h, torch::Tensor obs, bool with_obs, torch::Tensor gamma,
+                     torch::Tensor beta, double eps) {
   const int64_t E = h.size(0), R = h.size(1), W = h.size(2);
   float* hp = h.data_ptr<float>();
+  const float* op = obs.data_ptr<float>();
+  const int64_t B = obs.size(1), obs_stride = obs.stride(0);
   const float* gp = gamma.data_ptr<float>();
   const float* bp = beta.data_ptr<float>();
   const float feps = static_cast<float>(eps);
@@ -56,6 +62,11 @@ void ln_affine_tanh_(torch::Tensor h, torch::Tensor gamma, torch::Tensor beta, d
       float* x = hp + row * W;
       const float* g = gp + (row / R) * W;
       const float* b = bp + (row / R) * W;
+      if (with_obs) {
+        const float* o = op + (row / R) * obs_stride + ((row % R) % B) * W;
+        #pragma omp simd
+        for (int64_t j = 0; j < W; ++j) x[j] += o[j];
+      }
       float sum = 0.0f;
       #pragma omp simd reduction(+:sum)
       for (int64_t j = 0; j < W; ++j) sum += x[j];
@@ -81,8 +92,10 @@ def load() -> ModuleType:
         from torch.utils.cpp_extension import load_inline
 
         try:
+            # -march=native code: one build per instruction set (a cache shared across machines)
+            name = f"sb3_mpac_cpu_kernels_{th.backends.cpu.get_cpu_capability().lower()}"
             _module = load_inline(
-                "sb3_mpac_cpu_kernels",
+                name,
                 cpp_sources=_SOURCE,
                 functions=["bias_elu_", "ln_affine_tanh_"],
                 extra_cflags=["-O3", "-march=native", "-ffast-math", "-fopenmp"],
@@ -118,8 +131,30 @@ def bias_elu_(h: th.Tensor, bias: th.Tensor) -> th.Tensor:
     return h
 
 
-def ln_affine_tanh_(h: th.Tensor, gamma: th.Tensor, beta: th.Tensor, eps: float) -> th.Tensor:
-    """``h <- tanh(layer_norm(h) * gamma + beta)`` in place (no autograd); gamma, beta ``(E, 1, W)``."""
+def ln_affine_tanh_(
+    h: th.Tensor, gamma: th.Tensor, beta: th.Tensor, eps: float, obs: th.Tensor | None = None
+) -> th.Tensor:
+    """
+    ``h <- tanh(layer_norm(h + obs) * gamma + beta)`` in place (no autograd).
+
+    :param h: ``(E, rows, W)`` contiguous
+    :param gamma: ``(E, 1, W)``
+    :param beta: ``(E, 1, W)``
+    :param eps: layer norm epsilon
+    :param obs: optional ``(E, B, W)`` with ``rows % B == 0`` and contiguous rows (any member stride):
+        row ``r`` of ``h`` gets ``obs`` row ``r % B`` added before the layer norm
+    """
     _check(h, {"gamma": gamma, "beta": beta})
-    load().ln_affine_tanh_(h, gamma.contiguous(), beta.contiguous(), float(eps))
+    if obs is not None:
+        width = h.shape[2]
+        bad = obs.device != h.device or obs.dtype != h.dtype or obs.dim() != 3
+        bad = bad or obs.shape[0] != h.shape[0] or obs.shape[2] != width or h.shape[1] % obs.shape[1]
+        if bad or obs.stride(2) != 1 or obs.stride(1) != width:
+            raise ValueError(
+                f"obs must be a float32 CPU tensor (E, B, W) = ({h.shape[0]}, B, {width}) with rows % B == 0 "
+                f"and contiguous rows, got {obs.dtype} {obs.device} shape {tuple(obs.shape)} "
+                f"strides {obs.stride()} for {h.shape[1]} rows"
+            )
+    load().ln_affine_tanh_(h, h if obs is None else obs, obs is not None, gamma.contiguous(),
+                           beta.contiguous(), float(eps))
     return h

@@ -129,7 +129,9 @@ class MPAC(OffPolicyAlgorithm):
     :param lagrangian_lr: Adam learning rate of the Lagrange multiplier (``safety="lagrangian"``)
     :param cuda_graph: Capture one gradient update in a CUDA graph and replay it
         (``sb3_mpac.common.graphs``): needs a CUDA device and a constant learning rate; the
-        optimizers become ``capturable``. Same computation as eager updates
+        optimizers become ``capturable``. Same computation as eager updates. Python numbers are
+        baked into the graph: after changing a hyperparameter attribute (e.g. ``kl_epsilon``) on a
+        trained model, call ``model.set_parameters(model.get_parameters())`` to capture again
     :param replay_buffer_kwargs: Keyword arguments of the replay buffer
     :param optimize_memory_usage: SB3's memory-efficient replay buffer variant
     :param policy_kwargs: Additional arguments of the policy (e.g. ``net_arch=[16, 16]``)

@@ -318,19 +318,22 @@ class EnsembleCritic(nn.Module):
         onto it (``baddbmm`` with ``out=`` its input), the hidden layers write into their buffers
         (``out=``), the activations run in place. Same operations as :meth:`_forward`
         (float rounding of the accumulation aside); only the small ``(n, rows)`` result is new memory.
+        With ``fused_kernels`` each layer's element-wise work (observation block + layer norm + affine
+        + tanh; bias + ELU) is one pass per row of ``sb3_mpac.common.cpu_kernels``.
         """
         batch, width, rows = h_obs.shape[1], h_obs.shape[2], actions.shape[-2]
         if rows % batch:
             raise ValueError(f"{rows} action rows cannot be paired with {batch} observations")
         h = self._scratch(0, (n, rows, width), h_obs)
-        h.view(n, rows // batch, batch, width).copy_(h_obs.unsqueeze(1))
         per_member = actions if actions.dim() == 3 else actions.expand(n, *actions.shape)
-        th.baddbmm(h, per_member, self.first_act[:n], out=h)  # (not baddbmm_: FLOP counters skip it)
         norm = self.first_norm
         fused = self.fused_kernels and h.device.type == "cpu" and h.dtype == th.float32
-        if fused:  # layer norm, affine and tanh in one pass per row
-            h = cpu_kernels.ln_affine_tanh_(h, norm.weight[:n], norm.bias[:n], norm.eps)
+        if fused:  # action block, then + observation block, layer norm, affine, tanh in one pass per row
+            th.bmm(per_member, self.first_act[:n], out=h)
+            h = cpu_kernels.ln_affine_tanh_(h, norm.weight[:n], norm.bias[:n], norm.eps, obs=h_obs)
         else:
+            h.view(n, rows // batch, batch, width).copy_(h_obs.unsqueeze(1))
+            th.baddbmm(h, per_member, self.first_act[:n], out=h)  # (not baddbmm_: FLOP counters skip it)
             # (native_layer_norm.out computes into a temporary and copies: slower than a new buffer)
             normalized = F.layer_norm(h, (width,), norm._unit_weight, norm._zero_bias, norm.eps)
             h = th.addcmul(norm.bias[:n], normalized, norm.weight[:n], out=normalized).tanh_()
