@@ -86,3 +86,42 @@ def test_critic_with_fused_kernels_equals_eager_chunked_and_not():
     q = critic(obs, actions[:8])
     q.sum().backward()
     assert critic.first_obs.grad is not None
+
+
+def test_bias_elu_autograd_equals_eager_gradients():
+    th.manual_seed(4)
+    x0, bias0 = th.randn(3, 10, 7) * 2, th.randn(3, 1, 7)
+    x, bias = x0.clone().requires_grad_(True), bias0.clone().requires_grad_(True)
+    weights = th.randn(3, 10, 7)
+    expected = F.elu(x + bias)
+    (expected * weights).sum().backward()
+    grads = x.grad.clone(), bias.grad.clone()
+    x.grad = bias.grad = None
+    fresh = x * 1.0  # a non-leaf input, as the matmul output is
+    out = cpu_kernels.BiasELU.apply(fresh, bias)
+    th.testing.assert_close(out, expected, rtol=1e-6, atol=3e-7)
+    (out * weights).sum().backward()
+    th.testing.assert_close(x.grad, grads[0], rtol=1e-5, atol=1e-6)
+    th.testing.assert_close(bias.grad, grads[1], rtol=1e-5, atol=1e-6)
+
+
+def test_critic_training_path_with_fused_kernels_equals_eager():
+    th.manual_seed(5)
+    critic = EnsembleCritic(5, 2, n_heads=2, n_critics=2, net_arch=[16, 16, 16])
+    with th.no_grad():
+        for p in critic.parameters():
+            p.normal_()
+    obs, actions = th.randn(8, 5), th.randn(8, 2, requires_grad=True)
+    results = []
+    for fused in (False, True):
+        critic.use_fused_kernels(fused)
+        critic.zero_grad()
+        actions.grad = None
+        q = critic(obs, actions)
+        q.square().sum().backward()
+        results.append((q.detach(), actions.grad.clone(), [p.grad.clone() for p in critic.parameters()]))
+    (q_e, a_e, p_e), (q_f, a_f, p_f) = results
+    th.testing.assert_close(q_f, q_e, rtol=1e-5, atol=1e-5)
+    th.testing.assert_close(a_f, a_e, rtol=1e-4, atol=1e-5)
+    for grad_f, grad_e in zip(p_f, p_e, strict=True):  # float32 rounding relative to the largest entry
+        th.testing.assert_close(grad_f, grad_e, rtol=1e-4, atol=1e-5 * float(grad_e.abs().max()))

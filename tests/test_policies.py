@@ -172,5 +172,5 @@ def test_fused_kernels_option_is_checked():
     with pytest.raises(ValueError, match="fused_kernels and compile_critic"):
         make_policy(fused_kernels=True, compile_critic=True)
     policy = make_policy(fused_kernels=True)
-    assert policy.critic_target.fused_kernels and not policy.critic.fused_kernels
+    assert policy.critic_target.fused_kernels and policy.critic.fused_kernels
     assert make_policy()._get_constructor_parameters()["fused_kernels"] is False

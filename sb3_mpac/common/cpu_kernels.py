@@ -6,6 +6,8 @@ layer norm, affine, tanh for the first). These two kernels do each layer's eleme
 pass per row, while the row is in the L1 cache:
 
 - :func:`bias_elu_`: ``h <- elu(h + bias)`` (``max(x, exp(min(x, 0)) - 1)``, as ``policies.elu_``);
+- :class:`BiasELU`: the same as an autograd function (the critic's training path): the forward is
+  :func:`bias_elu_` on the fresh matmul output, the backward one pass ``gy * (y > 0 ? 1 : y + 1)``;
 - :func:`ln_affine_tanh_`: ``h <- tanh(layer_norm(h [+ obs]) * gamma + beta)`` (biased variance, as
   ``F.layer_norm``); the optional ``obs`` is the first layer's observation block, one row per state,
   added to the action block of every sampled action (saves the copy of that block).
@@ -43,6 +45,20 @@ void bias_elu_(torch::Tensor h, torch::Tensor bias) {
       }
     }
   });
+}
+
+// ELU backward from the output: gx = gy * (y > 0 ? 1 : y + 1), all (N,) contiguous
+torch::Tensor elu_backward(torch::Tensor gy, torch::Tensor y) {
+  auto gx = torch::empty_like(gy);
+  const int64_t N = gy.numel();
+  const float* g = gy.data_ptr<float>();
+  const float* v = y.data_ptr<float>();
+  float* o = gx.data_ptr<float>();
+  at::parallel_for(0, N, 4096, [&](int64_t begin, int64_t end) {
+    #pragma omp simd
+    for (int64_t i = begin; i < end; ++i) o[i] = v[i] > 0.0f ? g[i] : g[i] * (v[i] + 1.0f);
+  });
+  return gx;
 }
 
 // h (E, R, W): h <- tanh(layer_norm(h + obs) * gamma + beta), in place; gamma, beta (E, 1, W);
@@ -97,7 +113,7 @@ def load() -> ModuleType:
             _module = load_inline(
                 name,
                 cpp_sources=_SOURCE,
-                functions=["bias_elu_", "ln_affine_tanh_"],
+                functions=["bias_elu_", "ln_affine_tanh_", "elu_backward"],
                 extra_cflags=["-O3", "-march=native", "-ffast-math", "-fopenmp"],
                 extra_ldflags=["-fopenmp"],
             )
@@ -158,3 +174,24 @@ def ln_affine_tanh_(
     load().ln_affine_tanh_(h, h if obs is None else obs, obs is not None, gamma.contiguous(),
                            beta.contiguous(), float(eps))
     return h
+
+
+class BiasELU(th.autograd.Function):
+    """
+    ``elu(x + bias)`` with autograd, ``x`` ``(E, rows, W)`` overwritten (pass a fresh matmul output,
+    which the matmul's backward does not need), ``bias`` ``(E, 1, W)``. First-order gradients only.
+    """
+
+    @staticmethod
+    def forward(ctx, x: th.Tensor, bias: th.Tensor) -> th.Tensor:  # noqa: ANN001
+        bias_elu_(x, bias.detach())
+        ctx.mark_dirty(x)
+        ctx.save_for_backward(x)
+        return x
+
+    @staticmethod
+    @th.autograd.function.once_differentiable
+    def backward(ctx, grad_y: th.Tensor) -> tuple[th.Tensor, th.Tensor]:  # noqa: ANN001
+        (y,) = ctx.saved_tensors
+        grad_x = load().elu_backward(grad_y.contiguous(), y)
+        return grad_x, grad_x.sum(dim=1, keepdim=True)

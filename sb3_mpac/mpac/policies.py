@@ -291,8 +291,14 @@ class EnsembleCritic(nn.Module):
             h = h_act + h_obs
         h = self.first_norm(h, n, inplace=inplace)
         h = h.tanh_() if inplace else th.tanh(h)
+        fused = self.fused_kernels and h.device.type == "cpu" and h.dtype == th.float32
         for layer in self.hidden:
-            h = elu_(layer(h, n)) if inplace else F.elu(layer(h, n))
+            if inplace:
+                h = elu_(layer(h, n))
+            elif fused:  # bias + ELU in one pass forward and one backward
+                h = cpu_kernels.BiasELU.apply(th.bmm(h, layer.weight[:n]), layer.bias[:n])
+            else:
+                h = F.elu(layer(h, n))
         return self.out(h, n).squeeze(-1)
 
     def _scratch(self, slot: int, shape: tuple[int, ...], like: th.Tensor) -> th.Tensor:
@@ -458,6 +464,7 @@ class MPACPolicy(BasePolicy):
         if self.compile_critic:
             self.critic_target.compile_no_grad()
         if self.fused_kernels:
+            self.critic.use_fused_kernels()
             self.critic_target.use_fused_kernels()
         self.actor_target.requires_grad_(False)
         self.critic_target.requires_grad_(False)
