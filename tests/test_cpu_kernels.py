@@ -125,3 +125,17 @@ def test_critic_training_path_with_fused_kernels_equals_eager():
     th.testing.assert_close(a_f, a_e, rtol=1e-4, atol=1e-5)
     for grad_f, grad_e in zip(p_f, p_e, strict=True):  # float32 rounding relative to the largest entry
         th.testing.assert_close(grad_f, grad_e, rtol=1e-4, atol=1e-5 * float(grad_e.abs().max()))
+
+
+def test_a_failed_build_names_what_is_missing(monkeypatch):
+    import torch.utils.cpp_extension as cpp_extension
+
+    def no_compiler(*args, **kwargs):
+        raise RuntimeError("Ninja is required to load C++ extensions")
+
+    monkeypatch.setattr(cpu_kernels, "_module", None)
+    monkeypatch.setattr(cpp_extension, "load_inline", no_compiler)
+    with pytest.raises(RuntimeError, match="needs a C\\+\\+ compiler .* and ninja .*Ninja is required"):
+        cpu_kernels.load()
+    with pytest.raises(RuntimeError, match="fused_kernels=False"):
+        EnsembleCritic(3, 1, n_heads=2, n_critics=1, net_arch=[4]).use_fused_kernels()

@@ -132,3 +132,9 @@ def test_gpu_update_equals_cpu_update():
     stats_gpu = gpu._update(to_gpu(data), to_gpu(noise))
     th.testing.assert_close(stats_gpu.cpu(), stats_cpu, rtol=1e-4, atol=1e-5)
     th.testing.assert_close(flat(gpu), flat(cpu), rtol=1e-4, atol=1e-5)
+
+
+@needs_cuda
+def test_fused_cpu_kernels_are_refused_on_cuda():
+    with pytest.raises(ValueError, match="fused_kernels=True runs CPU kernels, but the device is cuda"):
+        MPAC("MlpPolicy", SafePointMassEnv(), device="cuda", policy_kwargs=dict(fused_kernels=True))
