@@ -19,6 +19,7 @@ from sb3_mpac.common.mpo import (
     kl_penalty,
     mstep_nll,
     solve_temperature,
+    solve_temperatures,
     temperature_dual,
 )
 
@@ -198,6 +199,10 @@ def test_inverse_softplus():
         (lambda q: solve_temperature(q, 0.1, 1.0, n_rounds=0), "n_rounds"),
         (lambda q: solve_temperature(q, 0.1, 1.0, n_newton=-1), "n_newton"),
         (lambda q: solve_temperature(q[0], 0.1, 1.0), r"\(N, B\)"),
+        (lambda q: solve_temperatures(q, [0.1], th.ones(1)), r"\(P, N, B\)"),
+        (lambda q: solve_temperatures(q[None], [0.1, 0.2], th.ones(1)), "one epsilon and one eta_init per"),
+        (lambda q: solve_temperatures(q[None], [0.1], th.ones(2)), r"eta_init of shape \(2,\)"),
+        (lambda q: solve_temperatures(q[None], [0.0], th.ones(1)), "epsilon"),
         (lambda q: temperature_dual(q, -1.0, 0.1), "eta"),
         (lambda q: temperature_dual(q, 1.0, "0.1"), "epsilon"),
         (lambda q: e_step_weights(q, 0.0), "eta"),
@@ -219,6 +224,7 @@ def test_hot_path_reads_no_values_back_to_host():
         return th.empty(*shape, device=meta)
 
     q = e(20, 8)
+    assert solve_temperatures(e(2, 20, 8), [0.1, 1e-3], e(2)).shape == (2,)
     assert solve_temperature(q, 0.1, e(())).shape == ()
     assert solve_temperature(q, 0.1, 1.0).shape == ()
     assert temperature_dual(q, e(()), 0.1).shape == ()
@@ -228,3 +234,15 @@ def test_hot_path_reads_no_values_back_to_host():
     kl_mean, kl_std = decoupled_kl(e(8, 2), e(8, 2), e(8, 2), e(8, 2))
     assert mstep_nll(e(20, 8, 2), q, e(8, 2), e(8, 2), e(8, 2), e(8, 2)).shape == ()
     assert kl_dual_loss(e(2), kl_mean, 0.01).shape == () and kl_penalty(e(()), kl_std).shape == ()
+
+
+def test_solve_temperatures_equals_separate_solves_and_scipy():
+    # Two problems of different scales and bounds, warm-started differently, solved in one call
+    q_a, q_b = _random_q(21, scale=3.0), _random_q(22, scale=0.05)
+    eta_init = th.tensor([0.5, 20.0], dtype=th.float64)
+    both = solve_temperatures(th.stack([q_a, q_b]), [0.1, 1e-3], eta_init)
+    assert both.shape == (2,)
+    th.testing.assert_close(both[0], solve_temperature(q_a, 0.1, eta_init[0]), rtol=1e-12, atol=0)
+    th.testing.assert_close(both[1], solve_temperature(q_b, 1e-3, eta_init[1]), rtol=1e-12, atol=0)
+    assert float(both[0]) == pytest.approx(_scipy_eta(q_a, 0.1)[0], rel=1e-6)
+    assert float(both[1]) == pytest.approx(_scipy_eta(q_b, 1e-3)[0], rel=1e-6)

@@ -30,6 +30,7 @@ number of iterations on the device.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import torch as th
@@ -83,32 +84,36 @@ def temperature_dual(q: th.Tensor, eta: th.Tensor | float, epsilon: float) -> th
 
 def _kl_stats(qc: th.Tensor, log_eta: th.Tensor, with_var: bool) -> tuple[th.Tensor, th.Tensor | None]:
     """
-    Mean over states of KL(softmax(q / eta) || uniform) (and of Var_w(q / eta)) for K values of log eta.
+    Mean over states of KL(softmax(q / eta) || uniform) (and of Var_w(q / eta)) for each of P problems
+    ``qc`` (P, N, B) at G values of log eta each (``log_eta`` (P, G)); returns (P, G) tensors.
 
     ``qc = q - max_N q`` is centred per state, so ``z = qc / eta <= 0`` with a 0 in every column: one
     ``exp`` without overflow and a normaliser ``S >= 1``, instead of a logsumexp and a second softmax.
     """
-    z = qc.unsqueeze(0) * th.exp(-log_eta)[:, None, None]  # (K, N, B)
+    z = qc.unsqueeze(1) * th.exp(-log_eta)[:, :, None, None]  # (P, G, N, B)
     e = th.exp(z)
-    norm = e.sum(1)
+    norm = e.sum(2)
     ez = e * z
-    mean_z = ez.sum(1) / norm
-    kl = (mean_z - th.log(norm)).mean(-1) + math.log(qc.shape[0])
+    mean_z = ez.sum(2) / norm
+    kl = (mean_z - th.log(norm)).mean(-1) + math.log(qc.shape[1])
     if not with_var:
         return kl, None
-    var = ((ez * z).sum(1) / norm - mean_z.square()).clamp_min(0.0).mean(-1)
+    var = ((ez * z).sum(2) / norm - mean_z.square()).clamp_min(0.0).mean(-1)
     return kl, var
 
 
-def _bracket(q: th.Tensor, grid: th.Tensor, epsilon: float) -> tuple[th.Tensor, ...]:
-    """Bracket the root of ``g = eps - mean KL`` on an increasing log-eta grid: (t_lo, t_hi, g_lo, g_hi)."""
+def _bracket(q: th.Tensor, grid: th.Tensor, epsilon: th.Tensor) -> tuple[th.Tensor, ...]:
+    """
+    Bracket the root of ``g = eps - mean KL`` of each problem on its increasing log-eta grid
+    (``grid`` (P, G), ``epsilon`` (P, 1)): (t_lo, t_hi, g_lo, g_hi), each (P,).
+    """
     g = epsilon - _kl_stats(q, grid, with_var=False)[0]
     # g increases along the grid: the root lies between the last g < 0 and the first g >= 0.
     # (Indices stay tensors and go through gather: grid[tensor_index] would call .item(), a device sync.)
-    count = (g < 0).sum().reshape(1)
-    index = th.cat([(count - 1).clamp(min=0), count.clamp(max=grid.shape[0] - 1)])
-    t_lo, t_hi = grid.gather(0, index).unbind()
-    g_lo, g_hi = g.gather(0, index).unbind()
+    count = (g < 0).sum(dim=1, keepdim=True)
+    index = th.cat([(count - 1).clamp(min=0), count.clamp(max=grid.shape[1] - 1)], dim=1)
+    t_lo, t_hi = grid.gather(1, index).unbind(1)
+    g_lo, g_hi = g.gather(1, index).unbind(1)
     return t_lo, t_hi, g_lo, g_hi
 
 
@@ -138,6 +143,7 @@ def solve_temperature(
 
     If the constraint is inactive (even ``eta_min`` gives a KL below ``eps``, e.g. all actions have equal
     values) the result is ``eta_min``; if the KL exceeds ``eps`` up to ``eta_max``, it is ``eta_max``.
+    :func:`solve_temperatures` solves several such problems in the same kernels.
 
     :param q: (N, B) objective values (no gradient is taken)
     :param epsilon: E-step KL bound (> 0)
@@ -151,7 +157,45 @@ def solve_temperature(
     :return: scalar tensor, the temperature, on q's device and dtype
     """
     _check_q(q)
-    _check_positive("epsilon", epsilon)
+    if not isinstance(eta_init, th.Tensor):
+        _check_positive("eta_init", eta_init)
+        eta_init = q.new_full((1,), float(eta_init))
+    options = dict(eta_min=eta_min, eta_max=eta_max, n_grid=n_grid, n_rounds=n_rounds, n_newton=n_newton)
+    options.update(local_width=local_width)
+    return solve_temperatures(q.unsqueeze(0), [epsilon], eta_init.reshape(1), **options)[0]
+
+
+def solve_temperatures(
+    q: th.Tensor,
+    epsilons: Sequence[float],
+    eta_init: th.Tensor,
+    eta_min: float = 1e-6,
+    eta_max: float = 1e6,
+    n_grid: int = 8,
+    n_rounds: int = 2,
+    n_newton: int = 3,
+    local_width: float = 1.0,
+) -> th.Tensor:
+    """
+    :func:`solve_temperature` for P problems at once (e.g. the objective's and the action penalty's
+    E-steps of one update): the same computation, one set of kernels for all of them.
+
+    :param q: (P, N, B) objective values
+    :param epsilons: P KL bounds (> 0)
+    :param eta_init: (P,) warm starts (> 0)
+    :return: (P,) temperatures, on q's device and dtype
+    """
+    if q.dim() != 3:
+        raise ValueError(
+            f"q must have shape (P, N, B) (problems x sampled actions x states), got {tuple(q.shape)}"
+        )
+    if len(epsilons) != q.shape[0] or tuple(eta_init.shape) != (q.shape[0],):
+        raise ValueError(
+            f"need one epsilon and one eta_init per problem: q has {q.shape[0]}, got {len(epsilons)} "
+            f"epsilons and eta_init of shape {tuple(eta_init.shape)}"
+        )
+    for epsilon in epsilons:
+        _check_positive("epsilon", epsilon)
     _check_positive("eta_min", eta_min)
     _check_positive("local_width", local_width)
     if _check_positive("eta_max", eta_max) <= eta_min:
@@ -159,28 +203,29 @@ def solve_temperature(
     for name, value, low in (("n_grid", n_grid, 2), ("n_rounds", n_rounds, 1), ("n_newton", n_newton, 0)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    if not isinstance(eta_init, th.Tensor):
-        _check_positive("eta_init", eta_init)
     with th.no_grad():
         q = q.detach()
-        q = q - q.amax(dim=0, keepdim=True)  # centred per state, see _kl_stats
+        q = q - q.amax(dim=1, keepdim=True)  # centred per state, see _kl_stats
+        # (filled on the device, not copied from the host: also inside a CUDA graph capture)
+        eps = th.cat([q.new_full((1,), float(e)) for e in epsilons]).unsqueeze(1)  # (P, 1)
         lo, hi = math.log(eta_min), math.log(eta_max)
-        t0 = th.as_tensor(eta_init, dtype=q.dtype, device=q.device).reshape(()).log().clamp(lo, hi)
+        t0 = eta_init.to(dtype=q.dtype, device=q.device).log().clamp(lo, hi)
         unit = th.linspace(0.0, 1.0, n_grid, dtype=q.dtype, device=q.device)
-        grid = th.cat([lo + (hi - lo) * unit, (t0 + local_width * (2.0 * unit - 1.0)).clamp(lo, hi)])
-        t_lo, t_hi, g_lo, g_hi = _bracket(q, th.sort(grid).values, epsilon)
+        local = (t0[:, None] + local_width * (2.0 * unit - 1.0)).clamp(lo, hi)
+        grid = th.cat([(lo + (hi - lo) * unit).expand_as(local), local], dim=1)
+        t_lo, t_hi, g_lo, g_hi = _bracket(q, th.sort(grid, dim=1).values, eps)
         for _ in range(n_rounds - 1):
-            t_lo, t_hi, g_lo, g_hi = _bracket(q, th.lerp(t_lo, t_hi, unit), epsilon)
+            t_lo, t_hi, g_lo, g_hi = _bracket(q, th.lerp(t_lo[:, None], t_hi[:, None], unit), eps)
         # Secant point of the bracket (its lower end when degenerate), then safeguarded Newton.
         denom = g_hi - g_lo
         frac = th.where(denom > 0, -g_lo / th.where(denom > 0, denom, 1.0), 0.0).clamp(0.0, 1.0)
         t = th.lerp(t_lo, t_hi, frac)
         for _ in range(n_newton):
-            kl, var = _kl_stats(q, t.reshape(1), with_var=True)
-            g = epsilon - kl[0]
+            kl, var = _kl_stats(q, t[:, None], with_var=True)
+            g = eps[:, 0] - kl[:, 0]
             t_lo = th.where(g < 0, t, t_lo)
             t_hi = th.where(g >= 0, t, t_hi)
-            t_new = t - g / var[0]
+            t_new = t - g / var[:, 0]
             inside = th.isfinite(t_new) & (t_new >= t_lo) & (t_new <= t_hi)
             t = th.where(inside, t_new, 0.5 * (t_lo + t_hi))
         return t.exp().clamp(eta_min, eta_max)

@@ -24,7 +24,7 @@ from sb3_mpac.common.mpo import (
     kl_dual_loss,
     kl_penalty,
     mstep_nll,
-    solve_temperature,
+    solve_temperatures,
 )
 from sb3_mpac.common.risk import parse_risk, risk_aggregate, risk_weights
 from sb3_mpac.common.safety import (
@@ -580,14 +580,18 @@ class MPAC(OffPolicyAlgorithm):
             else:
                 objective = q_reward
         with th.no_grad(), record_function("mpac/e_step"):
-            self.temperature.copy_(solve_temperature(objective, self.kl_epsilon, self.temperature))
-            weights = e_step_weights(objective, self.temperature)
             # The actor works in the normalized box; float bounds take action_penalty's scalar path,
             # which neither builds bound tensors nor reads any value back to the host
             penalty = action_penalty(actions, -1.0, 1.0)
-            self.temperature_penalty.copy_(
-                solve_temperature(penalty, self.action_penalty_epsilon, self.temperature_penalty)
+            # Both E-step temperatures (objective, action penalty) in one solve
+            temperatures = solve_temperatures(
+                th.stack([objective, penalty]),
+                (self.kl_epsilon, self.action_penalty_epsilon),
+                th.stack([self.temperature, self.temperature_penalty]),
             )
+            self.temperature.copy_(temperatures[0])
+            self.temperature_penalty.copy_(temperatures[1])
+            weights = e_step_weights(objective, self.temperature)
             weights_penalty = e_step_weights(penalty, self.temperature_penalty)
 
         with record_function("mpac/m_step"):
