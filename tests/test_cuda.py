@@ -138,3 +138,17 @@ def test_gpu_update_equals_cpu_update():
 def test_fused_cpu_kernels_are_refused_on_cuda():
     with pytest.raises(ValueError, match="fused_kernels=True runs CPU kernels, but the device is cuda"):
         MPAC("MlpPolicy", SafePointMassEnv(), device="cuda", policy_kwargs=dict(fused_kernels=True))
+
+
+@needs_cuda
+def test_an_eagerly_trained_model_continues_with_cuda_graph(tmp_path):
+    eager = filled("cuda")
+    eager.learn(300, reset_num_timesteps=False)  # optimizer state exists (dual Adam: step on the CPU)
+    eager.save(tmp_path / "eager")
+    graphed = MPAC.load(
+        tmp_path / "eager", env=SafePointMassEnv(), device="cuda", custom_objects={"cuda_graph": True}
+    )
+    graphed.set_logger(configure(None, []))
+    graphed.replay_buffer = eager.replay_buffer
+    graphed.train(6, 32)
+    assert graphed._captured_update.n_eager == 3 and graphed._captured_update.n_replays == 3

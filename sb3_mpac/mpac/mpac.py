@@ -418,6 +418,10 @@ class MPAC(OffPolicyAlgorithm):
         for optimizer in self._optimizers():
             for group in optimizer.param_groups:
                 group["capturable"] = self.cuda_graph
+            if self.cuda_graph:  # step counters of an eagerly trained, loaded model live on the CPU
+                for state in optimizer.state.values():
+                    if isinstance(state.get("step"), th.Tensor):
+                        state["step"] = state["step"].to(self.device)
 
     def set_parameters(self, *args: Any, **kwargs: Any) -> None:
         # Loaded optimizer states are new tensors (and carry the saved capturable flags): capture again
