@@ -139,3 +139,24 @@ def test_a_failed_build_names_what_is_missing(monkeypatch):
         cpu_kernels.load()
     with pytest.raises(RuntimeError, match="fused_kernels=False"):
         EnsembleCritic(3, 1, n_heads=2, n_critics=1, net_arch=[4]).use_fused_kernels()
+
+
+def test_actor_no_grad_path_with_fused_kernels_equals_eager():
+    from sb3_mpac.mpac.policies import GaussianActor
+
+    th.manual_seed(6)
+    actor = GaussianActor(5, 3, [16, 12, 12])
+    with th.no_grad():
+        for p in actor.parameters():
+            p.normal_()
+    obs = th.randn(9, 5)
+    with th.no_grad():
+        eager = actor(obs)
+        actor.fused_kernels = True
+        fused = actor(obs)
+    for a, b in zip(fused, eager, strict=True):
+        th.testing.assert_close(a, b, rtol=1e-5, atol=1e-5)
+    # With autograd the eager modules run (gradients flow as before)
+    mean, _ = actor(obs)
+    mean.sum().backward()
+    assert actor.latent[0].weight.grad is not None

@@ -64,10 +64,27 @@ class GaussianActor(nn.Module):
         nn.init.zeros_(self.head.bias)
         self.std_scale = INIT_STD / math.log(2.0)  # softplus(0) = log 2
 
+    #: No-grad calls on a CPU: each layer's element-wise work in one fused kernel (cpu_kernels)
+    fused_kernels: bool = False
+
     def forward(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
         """:return: mean and std, each ``(..., A)``"""
-        mean, raw_std = self.head(self.latent(obs)).chunk(2, dim=-1)
+        fused = self.fused_kernels and not th.is_grad_enabled() and obs.dim() == 2
+        fused = fused and obs.device.type == "cpu" and obs.dtype == th.float32
+        latent = self._latent_fused(obs) if fused else self.latent(obs)
+        mean, raw_std = self.head(latent).chunk(2, dim=-1)
         return mean, F.softplus(raw_std) * self.std_scale + MIN_STD
+
+    def _latent_fused(self, obs: th.Tensor) -> th.Tensor:
+        """``self.latent(obs)`` for ``(B, d)`` float32 CPU inputs without autograd, one pass per layer."""
+        first, norm = self.latent[0], self.latent[1]
+        h = th.mm(obs.contiguous(), first.weight.T).unsqueeze(0)  # (1, B, w): an ensemble of one
+        # The first bias enters as the kernel's one-row "observation block", added to every row
+        gamma, beta, bias = (t.view(1, 1, -1) for t in (norm.weight, norm.bias, first.bias))
+        cpu_kernels.ln_affine_tanh_(h, gamma, beta, norm.eps, obs=bias)
+        for linear in self.latent[3::2]:
+            h = cpu_kernels.bias_elu_(th.mm(h[0], linear.weight.T).unsqueeze(0), linear.bias.view(1, 1, -1))
+        return h[0]
 
     def sample(
         self, obs: th.Tensor, n_samples: int | None = None, noise: th.Tensor | None = None
@@ -466,6 +483,7 @@ class MPACPolicy(BasePolicy):
         if self.fused_kernels:
             self.critic.use_fused_kernels()
             self.critic_target.use_fused_kernels()
+            self.actor.fused_kernels = self.actor_target.fused_kernels = True
         self.actor_target.requires_grad_(False)
         self.critic_target.requires_grad_(False)
         lr, kwargs = lr_schedule(1), self._optimizer_kwargs()
