@@ -14,9 +14,11 @@ heads + a cost head, n = 5 perturbed next states, N = 20 action samples, batch 2
   needs at the throughput this machine reaches at exactly those shapes. Fraction of the bound =
   that time / the update's time (= FLOPs x updates/s / measured throughput). The headline fraction
   comes from ``--rounds`` alternating rounds of update timing and bound replay (median of the
-  rounds' fractions, range printed), because on a shared machine both drift with the load. The
-  throughput of the ensemble's (E, rows, 256) x (256, 256) products at rows = B, n B, N B (forward
-  and both backward shapes) is printed as well;
+  rounds' fractions, range printed), because on a shared machine both drift with the load; each
+  round compares like statistics (median update vs. the products' median replays; also best vs.
+  best, and the stricter best replays vs. median update). The throughput of the ensemble's
+  (E, rows, 256) x (256, 256) products at rows = B, n B, N B (forward and both backward shapes) is
+  printed as well;
 - overhead outside the arithmetic = update time - bound time, in percent; and, separately, the
   fixed per-update cost of Python, dispatch and SB3 bookkeeping, measured as the time of the same
   update with 8-unit networks and batch 8 (all arithmetic negligible);
@@ -153,7 +155,13 @@ def time_updates(model: Any, seconds: float, min_updates: int = 3) -> dict[str, 
         sync(device)
         times.append(time.perf_counter() - start)
     median = statistics.median(times)
-    return {"ups": 1.0 / median, "ups_best": 1.0 / min(times), "s_per_update": median, "n": len(times)}
+    return {
+        "ups": 1.0 / median,
+        "ups_best": 1.0 / min(times),
+        "s_per_update": median,
+        "s_best": min(times),
+        "n": len(times),
+    }
 
 
 # ------------------------------------------------------------------------------ FLOPs, bound
@@ -242,6 +250,11 @@ def matmul_flops(func: Any, signature: tuple) -> int:
 
 def replay_seconds(func: Any, signature: tuple, kwargs: tuple, device: th.device, repeats: int) -> float:
     """Best time of one recorded product, replayed alone on random data of the same layout."""
+    return min(replay_times(func, signature, kwargs, device, repeats))
+
+
+def replay_times(func: Any, signature: tuple, kwargs: tuple, device: th.device, repeats: int) -> list[float]:
+    """``repeats`` times of one recorded product, replayed alone on random data of the same layout."""
 
     def rebuild(kind: str, *rest: Any) -> Any:
         if kind == "T":
@@ -255,16 +268,16 @@ def replay_seconds(func: Any, signature: tuple, kwargs: tuple, device: th.device
 
     args = [rebuild(*recorded) for recorded in signature]
     kw = {key: rebuild(*recorded) for key, recorded in kwargs}
+    times = []
     with th.no_grad():
         func(*args, **kw)
         sync(device)
-        best = float("inf")
         for _ in range(repeats):
             start = time.perf_counter()
             func(*args, **kw)
             sync(device)
-            best = min(best, time.perf_counter() - start)
-    return best
+            times.append(time.perf_counter() - start)
+    return times
 
 
 def record_products(model: MPAC) -> Counter:
@@ -277,10 +290,17 @@ def record_products(model: MPAC) -> Counter:
 
 def bound_seconds(calls: Counter, device: th.device, repeats: int) -> float:
     """Time of the recorded products at this machine's throughput: the sum of their best replay times."""
-    return sum(
-        count * replay_seconds(func, signature, kwargs, device, repeats)
-        for (func, signature, kwargs), count in calls.items()
-    )
+    return bound_statistics(calls, device, repeats)["best"]
+
+
+def bound_statistics(calls: Counter, device: th.device, repeats: int) -> dict[str, float]:
+    """The recorded products' time from ``repeats`` replays each: sums of the best and of the median times."""
+    best = median = 0.0
+    for (func, signature, kwargs), count in calls.items():
+        times = replay_times(func, signature, kwargs, device, repeats)
+        best += count * min(times)
+        median += count * statistics.median(times)
+    return {"best": best, "median": median}
 
 
 def hardware_bound(model: MPAC, repeats: int) -> dict[str, Any]:
@@ -301,24 +321,35 @@ def interleaved_fraction(
 ) -> dict[str, dict[str, Any]]:
     """
     Fraction of the bound of each model, measured in ``rounds`` alternating rounds: each round times
-    every model's updates for ``seconds / rounds`` and then replays that model's products; a round's
-    fraction is its bound over its median update time. On a shared machine both numbers drift with
-    the load, and within a round they drift together, so the median over rounds is far steadier than
-    one bound measured minutes away from the update timing; models timed in the same rounds are
-    compared under the same conditions.
+    every model's updates for ``seconds / rounds`` and then replays that model's products ``repeats``
+    times each. On a shared machine both numbers drift with the load, and within a round they drift
+    together, so the median over rounds is far steadier than one bound measured minutes away from the
+    update timing; models timed in the same rounds are compared under the same conditions.
+
+    A round's fraction compares like statistics: the median update with the sum of the products'
+    median replay times (the headline, ``rounds``), and the best update with the best replays
+    (``best``). ``strict`` compares the median update with the best replays (what a single quiet
+    moment of the matmul library could do against a typical update): lower whenever the host is noisy.
     """
     calls = {name: record_products(model) for name, model in models.items()}
-    out: dict[str, dict[str, Any]] = {name: {"rounds": [], "update_s": [], "bound_s": []} for name in models}
+    out: dict[str, dict[str, Any]] = {}
+    for name in models:
+        out[name] = {key: [] for key in ("rounds", "best_rounds", "strict_rounds", "update_s", "bound_s")}
     for _ in range(rounds):
         for name, model in models.items():
             timing = time_updates(model, seconds / rounds)
-            bound = bound_seconds(calls[name], model.device, repeats)
-            out[name]["update_s"].append(timing["s_per_update"])
-            out[name]["bound_s"].append(bound)
-            out[name]["rounds"].append(bound / timing["s_per_update"])
+            bound = bound_statistics(calls[name], model.device, repeats)
+            entry = out[name]
+            entry["update_s"].append(timing["s_per_update"])
+            entry["bound_s"].append(bound["median"])
+            entry["rounds"].append(bound["median"] / timing["s_per_update"])
+            entry["best_rounds"].append(bound["best"] / timing["s_best"])
+            entry["strict_rounds"].append(bound["best"] / timing["s_per_update"])
     for entry in out.values():
-        fractions = entry["rounds"]
-        entry.update(median=statistics.median(fractions), min=min(fractions), max=max(fractions))
+        for prefix, key in (("", "rounds"), ("best_", "best_rounds"), ("strict_", "strict_rounds")):
+            values = entry[key]
+            entry[f"{prefix}median"] = statistics.median(values)
+            entry[f"{prefix}min"], entry[f"{prefix}max"] = min(values), max(values)
         entry["median_update_s"] = statistics.median(entry["update_s"])
     return out
 
@@ -544,8 +575,11 @@ def table(r: dict[str, Any]) -> str:
             f"| MPAC updates/s, policy_kwargs fused_kernels=True (median of the rounds) | {fused['ups']:.2f} "
             f"({fused['speedup_over_eager']:.2f}x eager in the same rounds) |",
             f"| **fraction of the bound, fused_kernels=True, {len(fused['interleaved']['rounds'])} "
-            f"interleaved rounds** (median; range) | **{100 * fused['interleaved']['median']:.0f}%**; "
+            f"interleaved rounds** (median update vs. median replays: median; range) | "
+            f"**{100 * fused['interleaved']['median']:.0f}%**; "
             f"{100 * fused['interleaved']['min']:.0f}-{100 * fused['interleaved']['max']:.0f}% |",
+            f"| same, best vs. best; strict (medians) | {100 * fused['interleaved']['best_median']:.0f}%; "
+            f"{100 * fused['interleaved']['strict_median']:.0f}% |",
         ]
     if "mpac_cuda_graph_ups" in r:
         lines.append(
@@ -567,8 +601,11 @@ def table(r: dict[str, Any]) -> str:
         f"| MPAC time per update | {1e3 / r['mpac_ups']:.0f} ms |",
         f"| fraction of the bound (one bound vs. the median update; vs. the best update) | "
         f"{100 * r['fraction_of_bound']:.0f}%; {100 * r['fraction_of_bound_best']:.0f}% |",
-        f"| **fraction of the hardware bound, {len(inter['rounds'])} interleaved rounds** (median; range) | "
-        f"**{100 * inter['median']:.0f}%**; {100 * inter['min']:.0f}-{100 * inter['max']:.0f}% |",
+        f"| **fraction of the hardware bound, {len(inter['rounds'])} interleaved rounds** (median update vs. "
+        f"median replays: median; range) | **{100 * inter['median']:.0f}%**; "
+        f"{100 * inter['min']:.0f}-{100 * inter['max']:.0f}% |",
+        f"| same, best update vs. best replays; strict: median update vs. best replays (medians) | "
+        f"{100 * inter['best_median']:.0f}%; {100 * inter['strict_median']:.0f}% |",
         f"| overhead outside matmuls (update - bound) | {r['overhead_outside_matmul_pct']:.0f}% |",
         f"| fixed overhead (Python, dispatch, SB3; 8-unit nets, batch 8) | "
         f"{1e3 * r['fixed_overhead_s']:.1f} ms = {r['fixed_overhead_pct']:.1f}% |",

@@ -33,7 +33,17 @@ def test_interleaved_rounds_give_one_fraction_each(model):
     rounds = zip(result["rounds"], result["update_s"], result["bound_s"], strict=True)
     for fraction, update_s, bound_s in rounds:
         assert fraction == pytest.approx(bound_s / update_s)
-    assert result["min"] <= result["median"] <= result["max"]
+    for prefix in ("", "best_", "strict_"):
+        assert result[f"{prefix}min"] <= result[f"{prefix}median"] <= result[f"{prefix}max"]
+    # Best replays are never slower than median replays: strict <= like-for-like, round by round
+    for strict, typical in zip(result["strict_rounds"], result["rounds"], strict=True):
+        assert strict <= typical
+
+
+def test_bound_statistics_best_never_exceeds_median(model):
+    calls = benchmark.record_products(model)
+    bound = benchmark.bound_statistics(calls, model.device, repeats=3)
+    assert 0 < bound["best"] <= bound["median"]
 
 
 def test_op_counter_leaves_views_out():
