@@ -231,3 +231,33 @@ def test_cuda_graph_needs_cuda_and_a_constant_learning_rate(tmp_path):
     loaded.set_logger(configure(None, []))
     loaded.learn(80)  # trains (learning_starts 50)
     assert loaded._n_updates > 0
+
+
+def test_fused_cpu_kernels_are_the_default_on_a_cpu_unless_configured(tmp_path, monkeypatch):
+    model = tiny(device="cpu")
+    assert model.critic_target.fused_kernels and model.critic.fused_kernels and model.actor.fused_kernels
+    assert "fused_kernels" not in model.policy_kwargs  # the choice is not saved: decided again on load
+    model.save(tmp_path / "auto")
+    assert MPAC.load(tmp_path / "auto", env=SafePointMassEnv()).critic_target.fused_kernels
+    eager = tiny(device="cpu", policy_kwargs=dict(net_arch=[16, 16], fused_kernels=False))
+    assert not eager.critic_target.fused_kernels and not eager.actor.fused_kernels
+    compiled = tiny(device="cpu", policy_kwargs=dict(net_arch=[16, 16], compile_critic=True))
+    assert not compiled.critic_target.fused_kernels
+    # Without a compiler: a warning that names the cause, and eager PyTorch
+    import torch.utils.cpp_extension as cpp_extension
+
+    from sb3_mpac.common import cpu_kernels
+
+    def no_compiler(*args, **kwargs):
+        raise RuntimeError("Ninja is required to load C++ extensions")
+
+    monkeypatch.setattr(cpu_kernels, "_module", None)
+    monkeypatch.setattr(cpp_extension, "load_inline", no_compiler)
+    with pytest.warns(UserWarning, match="eager PyTorch on this CPU .*Ninja is required"):
+        fallback = tiny(device="cpu")
+    assert not fallback.critic_target.fused_kernels
+    fallback.set_logger(configure(None, []))
+    fallback.learn(80)  # trains eagerly
+    # Asked for explicitly, the failure is an error
+    with pytest.raises(RuntimeError, match="fused_kernels=True needs a C\\+\\+ compiler"):
+        tiny(device="cpu", policy_kwargs=dict(net_arch=[16, 16], fused_kernels=True))

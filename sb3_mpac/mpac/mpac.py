@@ -1,5 +1,6 @@
 """Multi-Perspective Actor-Critic (MPAC) as a Stable-Baselines3 off-policy algorithm."""
 
+import warnings
 from collections import deque
 from typing import Any, ClassVar, NamedTuple, TypeVar
 
@@ -134,7 +135,9 @@ class MPAC(OffPolicyAlgorithm):
         trained model, call ``model.set_parameters(model.get_parameters())`` to capture again
     :param replay_buffer_kwargs: Keyword arguments of the replay buffer
     :param optimize_memory_usage: SB3's memory-efficient replay buffer variant
-    :param policy_kwargs: Additional arguments of the policy (e.g. ``net_arch=[16, 16]``)
+    :param policy_kwargs: Additional arguments of the policy (e.g. ``net_arch=[16, 16]``). Without
+        ``fused_kernels`` in it, a CPU model uses the fused CPU kernels when they build (else warns
+        and runs eager PyTorch); ``fused_kernels=False`` keeps eager PyTorch
     :param stats_window_size: Window size of the rollout logging (episodes)
     :param tensorboard_log: The log location for tensorboard (if None, no logging)
     :param verbose: Verbosity level: 0 no output, 1 info, 2 debug
@@ -365,6 +368,7 @@ class MPAC(OffPolicyAlgorithm):
                 f"policy_kwargs fused_kernels=True runs CPU kernels, but the device is {self.device}; "
                 "use cuda_graph=True on a GPU instead"
             )
+        self._auto_fused_kernels()
 
         device, action_dim = self.device, int(np.prod(self.action_space.shape))
         # E-step temperatures (solved in closed form every update, warm-started) as device tensors
@@ -394,6 +398,20 @@ class MPAC(OffPolicyAlgorithm):
         self.cost_budget = discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
         self._stat_names = self._make_stat_names()
         self._configure_capture()
+
+    def _auto_fused_kernels(self) -> None:
+        """
+        On a CPU, unless ``policy_kwargs`` sets ``fused_kernels`` (or ``compile_critic``), use the fused
+        CPU kernels when they build (once, ~20 s, then cached by torch), else warn and stay eager.
+        Decided anew on every set-up (also when loading), so a saved model carries no device choice.
+        """
+        given = {"fused_kernels", "compile_critic"} & set(self.policy_kwargs)
+        if given or self.device.type != "cpu":
+            return
+        try:
+            self.policy.use_fused_kernels()
+        except RuntimeError as error:
+            warnings.warn(f"MPAC runs eager PyTorch on this CPU (about 15% slower): {error}", stacklevel=2)
 
     def _optimizers(self) -> list[th.optim.Optimizer]:
         return [self.actor.optimizer, self.critic.optimizer, self.dual_optimizer, self.lagrange_optimizer]

@@ -399,9 +399,10 @@ class MPACPolicy(BasePolicy):
     :param compile_critic: Run the target critic's no-grad evaluations (TD targets, E-step) through
         ``torch.compile`` (:meth:`EnsembleCritic.compile_no_grad`); off by default because the first
         updates then spend tens of seconds compiling
-    :param fused_kernels: On a CPU, do the element-wise work of those evaluations in fused C++
-        kernels (``sb3_mpac.common.cpu_kernels``; needs a C++ compiler and ninja, built once in about
-        20 s); off by default. CPU only (``MPAC`` refuses it on other devices)
+    :param fused_kernels: On a CPU, do the element-wise work of those evaluations (and the critic's
+        training-path ELU) in fused C++ kernels (``sb3_mpac.common.cpu_kernels``; needs a C++ compiler
+        and ninja, built once in about 20 s). Off for the policy alone; ``MPAC`` switches them on for a
+        CPU device unless ``policy_kwargs`` sets this argument (and refuses ``True`` on other devices)
     """
 
     actor: GaussianActor
@@ -481,9 +482,7 @@ class MPACPolicy(BasePolicy):
         if self.compile_critic:
             self.critic_target.compile_no_grad()
         if self.fused_kernels:
-            self.critic.use_fused_kernels()
-            self.critic_target.use_fused_kernels()
-            self.actor.fused_kernels = self.actor_target.fused_kernels = True
+            self.use_fused_kernels()
         self.actor_target.requires_grad_(False)
         self.critic_target.requires_grad_(False)
         lr, kwargs = lr_schedule(1), self._optimizer_kwargs()
@@ -492,6 +491,17 @@ class MPACPolicy(BasePolicy):
         low, high = self.action_space.low, self.action_space.high
         self.register_buffer("action_low", th.as_tensor(low, dtype=th.float32), persistent=False)
         self.register_buffer("action_high", th.as_tensor(high, dtype=th.float32), persistent=False)
+
+    def use_fused_kernels(self, enable: bool = True) -> None:
+        """
+        Switch the no-grad paths of actors and critics and the critic's training-path ELU to the fused
+        CPU kernels (``sb3_mpac.common.cpu_kernels``, built now if needed: a ``RuntimeError`` naming
+        the missing compiler otherwise), or back to eager PyTorch. The constructor argument
+        ``fused_kernels`` (what is saved) is not changed.
+        """
+        for critic in (self.critic, self.critic_target):
+            critic.use_fused_kernels(enable)
+        self.actor.fused_kernels = self.actor_target.fused_kernels = enable
 
     def _optimizer_kwargs(self) -> dict[str, Any]:
         """
