@@ -4,11 +4,13 @@ update with them equal the eager ones. The first test builds the kernels (about 
 import pytest
 import torch as th
 import torch.nn.functional as F
+from toolchain import needs_cpu_toolchain
 
 from sb3_mpac.common import cpu_kernels
 from sb3_mpac.mpac.policies import EnsembleCritic
 
 
+@needs_cpu_toolchain
 def test_bias_elu_equals_eager():
     th.manual_seed(0)
     h = th.randn(3, 37, 19) * 4  # odd sizes: the vector loops' remainders; large negatives saturate
@@ -19,6 +21,7 @@ def test_bias_elu_equals_eager():
     th.testing.assert_close(h, expected, rtol=1e-6, atol=3e-7)
 
 
+@needs_cpu_toolchain
 def test_ln_affine_tanh_equals_eager():
     th.manual_seed(1)
     h = th.randn(4, 29, 23) * 3 + 2
@@ -32,6 +35,7 @@ def test_ln_affine_tanh_equals_eager():
     th.testing.assert_close(const, th.tanh(beta[:1]).expand(1, 2, 23))
 
 
+@needs_cpu_toolchain
 def test_ln_affine_tanh_adds_the_observation_block_per_state():
     th.manual_seed(3)
     obs_block = th.randn(2, 5, 11)  # (E, B, W): one row per state
@@ -53,6 +57,7 @@ def test_ln_affine_tanh_adds_the_observation_block_per_state():
         cpu_kernels.ln_affine_tanh_(th.zeros(2, 5, 11), gamma, beta, 1e-5, obs=obs_block.transpose(0, 1))
 
 
+@needs_cpu_toolchain
 def test_bad_inputs_are_named():
     h, bias = th.zeros(2, 4, 8), th.zeros(2, 1, 8)
     with pytest.raises(ValueError, match="contiguous float32 CPU tensor"):
@@ -65,6 +70,7 @@ def test_bad_inputs_are_named():
         cpu_kernels.ln_affine_tanh_(h, bias, th.zeros(1, 1, 8), 1e-5)
 
 
+@needs_cpu_toolchain
 def test_critic_with_fused_kernels_equals_eager_chunked_and_not():
     th.manual_seed(2)
     critic = EnsembleCritic(5, 2, n_heads=3, n_critics=2, net_arch=[16, 16, 16])
@@ -88,6 +94,7 @@ def test_critic_with_fused_kernels_equals_eager_chunked_and_not():
     assert critic.first_obs.grad is not None
 
 
+@needs_cpu_toolchain
 def test_bias_elu_autograd_equals_eager_gradients():
     th.manual_seed(4)
     x0, bias0 = th.randn(3, 10, 7) * 2, th.randn(3, 1, 7)
@@ -105,6 +112,7 @@ def test_bias_elu_autograd_equals_eager_gradients():
     th.testing.assert_close(bias.grad, grads[1], rtol=1e-5, atol=1e-6)
 
 
+@needs_cpu_toolchain
 def test_critic_training_path_with_fused_kernels_equals_eager():
     th.manual_seed(5)
     critic = EnsembleCritic(5, 2, n_heads=2, n_critics=2, net_arch=[16, 16, 16])
@@ -141,6 +149,7 @@ def test_a_failed_build_names_what_is_missing(monkeypatch):
         EnsembleCritic(3, 1, n_heads=2, n_critics=1, net_arch=[4]).use_fused_kernels()
 
 
+@needs_cpu_toolchain
 def test_actor_no_grad_path_with_fused_kernels_equals_eager():
     from sb3_mpac.mpac.policies import GaussianActor
 

@@ -6,6 +6,7 @@ import pandas as pd
 import pytest
 import torch as th
 from stable_baselines3.common.logger import configure
+from toolchain import needs_cpu_toolchain
 
 from sb3_mpac.envs.toy import SafePointMassEnv
 from sb3_mpac.mpac import MPAC
@@ -233,6 +234,7 @@ def test_cuda_graph_needs_cuda_and_a_constant_learning_rate(tmp_path):
     assert loaded._n_updates > 0
 
 
+@needs_cpu_toolchain
 def test_fused_cpu_kernels_are_the_default_on_a_cpu_unless_configured(tmp_path, monkeypatch):
     model = tiny(device="cpu")
     assert model.critic_target.fused_kernels and model.critic.fused_kernels and model.actor.fused_kernels

@@ -7,6 +7,7 @@ import pytest
 import torch as th
 import torch.nn.functional as F
 from gymnasium import spaces
+from toolchain import needs_cpu_toolchain
 
 from sb3_mpac.mpac.policies import INIT_STD, MIN_STD, MPACPolicy
 
@@ -166,6 +167,7 @@ def test_adam_is_fused_unless_configured():
     assert "fused" not in sgd.defaults or not sgd.defaults["fused"]
 
 
+@needs_cpu_toolchain
 def test_fused_kernels_option_is_checked():
     with pytest.raises(TypeError, match="fused_kernels must be a bool"):
         make_policy(fused_kernels="yes")

@@ -22,6 +22,7 @@ import torch as th
 import torch.nn.functional as F
 from scipy.optimize import minimize_scalar
 from stable_baselines3.common.logger import configure
+from toolchain import needs_cpu_toolchain
 from torch.utils._python_dispatch import TorchDispatchMode
 
 from sb3_mpac.envs.toy import SafePointMassEnv
@@ -328,6 +329,7 @@ def test_crpo_modes_match_reference(cost_limit, mode):
     assert [s["cost_mode_fraction"] for s in stats] == [mode, mode]
 
 
+@needs_cpu_toolchain  # torch.compile on a CPU builds C++ too
 def test_compiled_target_critic_matches_reference(tmp_path):
     model = make_model(compile_critic=True)
     model.critic_target.max_chunk_rows = 16  # chunked and compiled (targets: 48 rows, E-step: 64)
@@ -340,6 +342,7 @@ def test_compiled_target_critic_matches_reference(tmp_path):
         th.testing.assert_close(loaded.critic_target(obs, obs[:, :2]), model.critic_target(obs, obs[:, :2]))
 
 
+@needs_cpu_toolchain
 def test_fused_cpu_kernels_match_reference(tmp_path):
     model = make_model(fused_kernels=True)
     model.critic_target.max_chunk_rows = 16  # chunked and fused
