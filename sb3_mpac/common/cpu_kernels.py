@@ -125,8 +125,13 @@ def load() -> ModuleType:
     return _module
 
 
+def supports(x: th.Tensor) -> bool:
+    """Whether the kernels take ``x``'s device and dtype (float32 on a CPU)."""
+    return x.device.type == "cpu" and x.dtype == th.float32
+
+
 def _check(h: th.Tensor, params: dict[str, th.Tensor]) -> None:
-    if h.device.type != "cpu" or h.dtype != th.float32 or h.dim() != 3 or not h.is_contiguous():
+    if not supports(h) or h.dim() != 3 or not h.is_contiguous():
         raise ValueError(
             "h must be a contiguous float32 CPU tensor (E, rows, width), got "
             f"{h.dtype} {h.device} shape {tuple(h.shape)} contiguous={h.is_contiguous()}"

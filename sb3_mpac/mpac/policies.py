@@ -69,8 +69,8 @@ class GaussianActor(nn.Module):
 
     def forward(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
         """:return: mean and std, each ``(..., A)``"""
-        fused = self.fused_kernels and not th.is_grad_enabled() and obs.dim() == 2
-        fused = fused and obs.device.type == "cpu" and obs.dtype == th.float32
+        no_grad_2d = not th.is_grad_enabled() and obs.dim() == 2
+        fused = self.fused_kernels and no_grad_2d and cpu_kernels.supports(obs)
         latent = self._latent_fused(obs) if fused else self.latent(obs)
         mean, raw_std = self.head(latent).chunk(2, dim=-1)
         return mean, F.softplus(raw_std) * self.std_scale + MIN_STD
@@ -308,7 +308,7 @@ class EnsembleCritic(nn.Module):
             h = h_act + h_obs
         h = self.first_norm(h, n, inplace=inplace)
         h = h.tanh_() if inplace else th.tanh(h)
-        fused = self.fused_kernels and h.device.type == "cpu" and h.dtype == th.float32
+        fused = self.fused_kernels and cpu_kernels.supports(h)
         for layer in self.hidden:
             if inplace:
                 h = elu_(layer(h, n))
@@ -350,7 +350,7 @@ class EnsembleCritic(nn.Module):
         h = self._scratch(0, (n, rows, width), h_obs)
         per_member = actions if actions.dim() == 3 else actions.expand(n, *actions.shape)
         norm = self.first_norm
-        fused = self.fused_kernels and h.device.type == "cpu" and h.dtype == th.float32
+        fused = self.fused_kernels and cpu_kernels.supports(h)
         if fused:  # action block, then + observation block, layer norm, affine, tanh in one pass per row
             th.bmm(per_member, self.first_act[:n], out=h)
             h = cpu_kernels.ln_affine_tanh_(h, norm.weight[:n], norm.bias[:n], norm.eps, obs=h_obs)
