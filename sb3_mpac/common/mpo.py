@@ -160,9 +160,17 @@ def solve_temperature(
     if not isinstance(eta_init, th.Tensor):
         _check_positive("eta_init", eta_init)
         eta_init = q.new_full((1,), float(eta_init))
-    options = dict(eta_min=eta_min, eta_max=eta_max, n_grid=n_grid, n_rounds=n_rounds, n_newton=n_newton)
-    options.update(local_width=local_width)
-    return solve_temperatures(q.unsqueeze(0), [epsilon], eta_init.reshape(1), **options)[0]
+    return solve_temperatures(
+        q.unsqueeze(0),
+        [epsilon],
+        eta_init.reshape(1),
+        eta_min=eta_min,
+        eta_max=eta_max,
+        n_grid=n_grid,
+        n_rounds=n_rounds,
+        n_newton=n_newton,
+        local_width=local_width,
+    )[0]
 
 
 def solve_temperatures(
