@@ -39,9 +39,10 @@ import numpy as np
 import pandas as pd
 
 from sb3_mpac.evaluation.perturbed import BASE_COLUMNS, DEFAULT_COST_LIMIT, KEY_COLUMNS, list_result_files
+from sb3_mpac.zoo import ZOO_ALGO_NAMES
 
 #: the paper's Table 1 order and names; other labels follow, sorted, under their own name
-METHOD_ORDER: tuple[str, ...] = ("mpo", "crpo", "dr", "vdsafe", "ramu", "mpac")
+METHOD_ORDER: tuple[str, ...] = ZOO_ALGO_NAMES
 DISPLAY_NAMES: dict[str, str] = {
     "mpo": "MPO",
     "crpo": "CRPO",
