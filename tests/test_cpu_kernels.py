@@ -10,6 +10,13 @@ from sb3_mpac.common import cpu_kernels
 from sb3_mpac.mpac.policies import EnsembleCritic
 
 
+def randomize(module):
+    """Standard normal parameters: activations of order 1 everywhere (not the small final init)."""
+    with th.no_grad():
+        for p in module.parameters():
+            p.normal_()
+
+
 @needs_cpu_toolchain
 def test_bias_elu_equals_eager():
     th.manual_seed(0)
@@ -74,9 +81,7 @@ def test_bad_inputs_are_named():
 def test_critic_with_fused_kernels_equals_eager_chunked_and_not():
     th.manual_seed(2)
     critic = EnsembleCritic(5, 2, n_heads=3, n_critics=2, net_arch=[16, 16, 16])
-    with th.no_grad():
-        for p in critic.parameters():
-            p.normal_()
+    randomize(critic)
     obs, actions = th.randn(8, 5), th.randn(6 * 8, 2)  # 6 action batches per state (E-step shape)
     with th.no_grad():
         for chunk in (512, 16):
@@ -116,9 +121,7 @@ def test_bias_elu_autograd_equals_eager_gradients():
 def test_critic_training_path_with_fused_kernels_equals_eager():
     th.manual_seed(5)
     critic = EnsembleCritic(5, 2, n_heads=2, n_critics=2, net_arch=[16, 16, 16])
-    with th.no_grad():
-        for p in critic.parameters():
-            p.normal_()
+    randomize(critic)
     obs, actions = th.randn(8, 5), th.randn(8, 2, requires_grad=True)
     results = []
     for fused in (False, True):
@@ -155,9 +158,7 @@ def test_actor_no_grad_path_with_fused_kernels_equals_eager():
 
     th.manual_seed(6)
     actor = GaussianActor(5, 3, [16, 12, 12])
-    with th.no_grad():
-        for p in actor.parameters():
-            p.normal_()
+    randomize(actor)
     obs = th.randn(9, 5)
     with th.no_grad():
         eager = actor(obs)
