@@ -1,13 +1,20 @@
 """CUDA checks of the update (issue 4): no host synchronisation, CUDA-graph replay == eager, CPU == GPU.
 
-Skipped without a CUDA device; ``scripts/gpu_check.sh`` runs them with the GPU benchmark. The one
-test of :class:`CapturedStep` that needs no GPU (its input check) runs everywhere.
+Skipped without a CUDA device; ``scripts/gpu_check.sh`` runs them with the GPU benchmark. Two checks
+need no GPU and run everywhere: :class:`CapturedStep`'s input check, and the update on PyTorch's
+``meta`` device, which holds no data, so every host read and every CPU tensor mixed into the update
+fails there as it would stall (or break a graph capture) on a GPU.
 """
+
+import traceback
 
 import pytest
 import torch as th
 from stable_baselines3.common.logger import configure
+from torch.utils._python_dispatch import TorchDispatchMode
+from torch.utils._pytree import tree_leaves
 
+from sb3_mpac import CRPO, MPO, RAMU, VDSafe
 from sb3_mpac.common.graphs import CapturedStep
 from sb3_mpac.envs.toy import SafePointMassEnv
 from sb3_mpac.mpac import MPAC
@@ -34,6 +41,78 @@ def filled(device: str, **kwargs) -> MPAC:
 
 def flat(model: MPAC) -> th.Tensor:
     return th.cat([p.detach().flatten().cpu() for p in model.policy.state_dict().values()])
+
+
+class CpuInputs(TorchDispatchMode):
+    """Records the ops, outside ``torch.optim``, that are handed a CPU tensor while the model is elsewhere."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.ops: list[str] = []
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):  # noqa: ANN001
+        leaves = tree_leaves((args, kwargs or {}))
+        if any(isinstance(x, th.Tensor) and x.device.type == "cpu" for x in leaves):
+            if not any("torch/optim/" in frame.filename for frame in traceback.extract_stack()):
+                self.ops.append(func.__name__)
+        return func(*args, **(kwargs or {}))
+
+
+META_CONFIGS = {
+    "mpac-crpo": (MPAC, dict(safety="crpo")),
+    "mpac-lagrangian": (MPAC, dict(safety="lagrangian")),
+    "mpac-unconstrained": (MPAC, dict(safety=None)),
+    "mpac-fixed-weights": (MPAC, dict(weighting="fixed", robust=False)),
+    "mpo": (MPO, {}),
+    "crpo": (CRPO, {}),
+    "vdsafe": (VDSafe, {}),
+    "ramu": (RAMU, {}),
+}
+
+
+@pytest.mark.parametrize("name", list(META_CONFIGS))
+def test_update_stays_on_a_device_that_holds_no_data(name):
+    """
+    On ``meta`` an update fails at any ``.item()``, ``bool(tensor)``, ``nonzero``, boolean mask or
+    ``.cpu()``, and at any non-scalar CPU tensor it mixes in; and no op of the update outside the
+    optimizers (Adam's step counters, which ``cuda_graph=True`` moves to the device) takes a CPU tensor,
+    which under a CUDA graph would be a host copy or a number frozen into the graph.
+    """
+    cls, kwargs = META_CONFIGS[name]
+    model = cls("MlpPolicy", SafePointMassEnv(), seed=0, device="meta", **{**SMALL, **kwargs})
+    model.set_logger(configure(None, []))
+    model.learn(150)  # random actions before learning_starts: no forward pass needs data
+    data = model.replay_buffer.sample(32)
+    assert data.observations.device.type == "meta"
+    model._update(data, model._draw_noise(32))  # lazy optimizer state
+    with CpuInputs() as mode:
+        stats = model._update(data, model._draw_noise(32))
+    assert stats.device.type == "meta" and stats.shape == (len(model._stat_names),)
+    assert mode.ops == []
+    # train() reads back once, at the end: the statistics for the logger (the step that fails here)
+    with pytest.raises(NotImplementedError, match="meta tensor") as failure:
+        model.train(2, 32)
+    assert ".tolist()" in str(failure.traceback[1].statement)
+
+
+def test_meta_device_checks_catch_cpu_tensors_and_host_reads_in_the_update():
+    model = MPAC("MlpPolicy", SafePointMassEnv(), seed=0, device="meta", **SMALL)
+    model.set_logger(configure(None, []))
+    model.learn(150)
+    data = model.replay_buffer.sample(32)
+    model._update(data, model._draw_noise(32))
+    # A constant made without device= is seen (meta itself lets some such mixes through)
+    higher_is_worse = model._higher_is_worse
+    model._higher_is_worse = th.zeros(model.critic.n_heads, dtype=th.bool)
+    with CpuInputs() as mode:
+        model._update(data, model._draw_noise(32))
+    assert mode.ops != []
+    model._higher_is_worse = higher_is_worse
+    # A value read back to the host inside the update fails
+    twin_reduce = model._twin_reduce
+    model._twin_reduce = lambda q: twin_reduce(q) if float(q.sum()) else q
+    with pytest.raises(RuntimeError, match="cannot be called on meta tensors"):
+        model._update(data, model._draw_noise(32))
 
 
 def test_captured_step_rejects_non_cuda_inputs():
