@@ -383,9 +383,13 @@ class HostReads(TorchDispatchMode):
 def test_update_reads_nothing_back_to_the_host(safety):
     model = make_model(safety=safety)
     data = model.replay_buffer.sample(BATCH)
+    noise = model._draw_noise(BATCH)
+    rng_state = th.get_rng_state()
     with HostReads() as mode:
-        model._update(data, model._draw_noise(BATCH))
+        model._update(data, noise)
     assert mode.reads == []
+    # All its randomness is the pre-drawn noise (what a CUDA graph replays with new values)
+    assert th.equal(th.get_rng_state(), rng_state)
     # The detector works: an explicit .item() is seen
     with HostReads() as mode:
         data.costs.sum().item()
