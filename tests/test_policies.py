@@ -8,6 +8,7 @@ import torch as th
 import torch.nn.functional as F
 from gymnasium import spaces
 from toolchain import needs_cpu_toolchain
+from torch.utils._python_dispatch import TorchDispatchMode
 
 from sb3_mpac.mpac.policies import INIT_STD, MIN_STD, MPACPolicy
 
@@ -156,6 +157,32 @@ def test_no_grad_path_reuses_scratch_without_corrupting_results():
     assert copied._workspace == {}  # ... but are not state
     with th.no_grad():
         th.testing.assert_close(copied(obs, many), first)
+
+
+class CountMatmuls(TorchDispatchMode):
+    def __init__(self) -> None:
+        super().__init__()
+        self.n = 0
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):  # noqa: ANN001
+        self.n += func.__name__.split(".")[0] in ("bmm", "baddbmm")
+        return func(*args, **(kwargs or {}))
+
+
+def test_no_grad_calls_come_in_chunks_only_on_a_cpu():
+    critic = make_policy().critic
+    critic.max_chunk_rows = 4
+
+    def n_matmuls(device: str) -> int:
+        model = critic.to(device)
+        with th.no_grad(), CountMatmuls() as counter:
+            q = model(th.zeros(4, 4, device=device), th.zeros(3 * 4, 2, device=device))
+        assert q.shape == (critic.n_members, 12)
+        return counter.n
+
+    # The observation block once, then per chunk: action block, hidden layer, output layer
+    assert n_matmuls("cpu") == 1 + 3 * 3  # 3 chunks of 4 rows for the CPU caches
+    assert n_matmuls("meta") == 1 + 3  # elsewhere (a GPU) one call: chunks would only add launches
 
 
 def test_adam_is_fused_unless_configured():

@@ -195,15 +195,16 @@ class EnsembleCritic(nn.Module):
     :param n_critics: Twins per head
     :param net_arch: Hidden layer widths
 
-    Without autograd (targets, E-step) large inputs are evaluated in chunks of at most
+    Without autograd (targets, E-step) large inputs on a CPU are evaluated in chunks of at most
     ``max_chunk_rows`` rows per member, with in-place activations: the activations of a chunk stay in
     the CPU caches and no large buffer is allocated (and page-faulted) per layer. Every row is
-    computed exactly as in one call; only the matmul blocking may differ (float rounding).
+    computed exactly as in one call; only the matmul blocking may differ (float rounding). On other
+    devices (a GPU) the input goes through in one call: chunks would only add kernel launches.
     :meth:`compile_no_grad` additionally runs those chunks through ``torch.compile`` (fused
     element-wise work; the first calls compile, which takes tens of seconds on a CPU).
     """
 
-    #: Rows per member of one no-grad chunk (E x rows x 256 floats = 4 MiB for E = 8, rows = 512)
+    #: Rows per member of one no-grad chunk on a CPU (E x rows x 256 floats = 4 MiB for E = 8, rows = 512)
     max_chunk_rows: int = 512
     #: No-grad path on a CPU: the element-wise work of each layer in one fused kernel (cpu_kernels)
     fused_kernels: bool = False
@@ -279,7 +280,8 @@ class EnsembleCritic(nn.Module):
         per_state = obs if obs.dim() == 3 else obs.expand(n, *obs.shape)
         h_obs = self._scratch(5, (n, obs.shape[-2], self.first_obs.shape[-1]), obs)
         h_obs = th.baddbmm(self.first_bias[:n], per_state, self.first_obs[:n], out=h_obs)
-        if obs.dim() != 2 or actions.dim() != 2 or rows <= self.max_chunk_rows:
+        one_call = obs.device.type != "cpu" or rows <= self.max_chunk_rows  # chunks: for CPU caches
+        if one_call or obs.dim() != 2 or actions.dim() != 2:
             return self._no_grad_forward(h_obs, actions, n)
         batch = obs.shape[0]
         if rows == batch:  # ordinary pairs: split states and actions together
