@@ -1,11 +1,14 @@
 """MPAC end to end on the toy env: it trains, logs, is deterministic, and rejects bad input."""
 
+import copy
+
 import gymnasium as gym
 import numpy as np
 import pandas as pd
 import pytest
 import torch as th
 from stable_baselines3.common.logger import configure
+from stable_baselines3.common.utils import polyak_update
 from toolchain import needs_cpu_toolchain
 
 from sb3_mpac.envs.toy import SafePointMassEnv
@@ -263,3 +266,19 @@ def test_fused_cpu_kernels_are_the_default_on_a_cpu_unless_configured(tmp_path, 
     # Asked for explicitly, the failure is an error
     with pytest.raises(RuntimeError, match="fused_kernels=True needs a C\\+\\+ compiler"):
         tiny(device="cpu", policy_kwargs=dict(net_arch=[16, 16], fused_kernels=True))
+
+
+def test_target_update_is_sb3_polyak_update():
+    model = tiny(tau=0.3)
+    for module in (model.critic, model.actor):  # online networks moved away from their targets
+        for param in module.parameters():
+            param.data.add_(th.randn_like(param))
+    expected = copy.deepcopy(model.policy)
+    before = [param.clone() for param in model.critic_target.parameters()]
+    polyak_update(expected.critic.parameters(), expected.critic_target.parameters(), 0.3)
+    polyak_update(expected.actor.parameters(), expected.actor_target.parameters(), 0.3)
+    model._polyak_update()
+    for key, value in expected.state_dict().items():
+        assert th.equal(model.policy.state_dict()[key], value), key
+    after = model.critic_target.parameters()
+    assert all(not th.equal(param, old) for param, old in zip(after, before, strict=True))  # they moved

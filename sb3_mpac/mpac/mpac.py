@@ -10,7 +10,7 @@ from gymnasium import spaces
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
-from stable_baselines3.common.utils import polyak_update, safe_mean
+from stable_baselines3.common.utils import safe_mean
 from torch.autograd.profiler import record_function
 
 from sb3_mpac.common.buffers import MultiObjectiveReplayBuffer, MultiObjectiveReplayBufferSamples
@@ -528,9 +528,20 @@ class MPAC(OffPolicyAlgorithm):
             phi = self._component_weights(obs)
         policy_stats = self._policy_step(obs, phi, noise.e_step)
         with record_function("mpac/ema"):
-            polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
-            polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
+            self._polyak_update()
         return th.cat([critic_losses.sum().view(1), critic_losses.detach(), policy_stats, phi.mean(dim=1)])
+
+    def _polyak_update(self) -> None:
+        """
+        Target networks ``<- (1 - tau) * target + tau * online`` (Algorithm 1, line 8): SB3's
+        ``polyak_update`` arithmetic in two multi-tensor ops instead of two per parameter (on a GPU,
+        two kernel launches instead of about 40).
+        """
+        targets = [*self.critic_target.parameters(), *self.actor_target.parameters()]
+        online = [*self.critic.parameters(), *self.actor.parameters()]
+        with th.no_grad():
+            th._foreach_mul_(targets, 1.0 - self.tau)
+            th._foreach_add_(targets, online, alpha=self.tau)
 
     def _critic_step(
         self, obs: th.Tensor, data: MultiObjectiveReplayBufferSamples, next_obs: th.Tensor, noise: UpdateNoise
