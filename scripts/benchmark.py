@@ -220,24 +220,47 @@ class MatmulRecorder(TorchDispatchMode):
 
 
 class OpCounter(TorchDispatchMode):
-    """Counts the ATen ops that run under it, views (no kernel of their own) left out."""
+    """
+    Counts the ATen ops that run under it, left out those without a kernel of their own: views and
+    the profiler's ``record_function`` markers.
+    """
 
     def __init__(self) -> None:
         super().__init__()
         self.n_ops = 0
 
     def __torch_dispatch__(self, func, types, args=(), kwargs=None):  # noqa: ANN001
-        if not func.is_view:
+        if not func.is_view and not func.__name__.startswith("_record_function"):
             self.n_ops += 1
         return func(*args, **(kwargs or {}))
 
 
 def ops_per_update(model: Any) -> int:
-    """Non-view ATen ops of one update: on a GPU about one kernel launch each (what a graph saves)."""
-    counter = OpCounter()
-    with counter:
+    """
+    ATen ops of one update (sample, noise, update; without the logger's copy of the statistics), as
+    counted by :class:`OpCounter`: on a GPU about one kernel launch each (what a CUDA graph saves).
+    Also on the ``meta`` device, where the update takes the GPU's path at no cost.
+    """
+    if isinstance(model, MPAC):
+        batch = model.batch_size
+        model._update(model.replay_buffer.sample(batch), model._draw_noise(batch))  # lazy state
+        with OpCounter() as counter:
+            model._update(model.replay_buffer.sample(batch), model._draw_noise(batch))
+        return counter.n_ops
+    with OpCounter() as counter:
         model.train(1, model.batch_size)
     return counter.n_ops
+
+
+def accelerator_ops_per_update(env_id: str, fill: int) -> int:
+    """
+    :func:`ops_per_update` of MPAC on the ``meta`` device: a GPU's path (one call per network
+    evaluation, no CPU kernels), counted without a GPU. An upper bound: meta runs fused Adam as its
+    per-tensor ops (one kernel per optimizer step on a GPU).
+    """
+    model = make_mpac(MPAC, env_id, "meta")
+    fill_buffer(model, fill)
+    return ops_per_update(model)
 
 
 def matmul_flops(func: Any, signature: tuple) -> int:
@@ -498,6 +521,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         }
         del compared["fused"]
     result["ops_per_update"] = ops_per_update(model)
+    if device.type == "cpu":
+        result["ops_per_update_gpu_path"] = accelerator_ops_per_update(args.env, fill)
     members = model.critic.n_members
     rows = {"B": BATCH, "nB": model.n_perturbations * BATCH, "NB": model.n_action_samples * BATCH}
     result["ensemble_gflops"] = ensemble_shape_throughput(members, rows, device, args.repeats)
@@ -609,7 +634,15 @@ def table(r: dict[str, Any]) -> str:
         f"| overhead outside matmuls (update - bound) | {r['overhead_outside_matmul_pct']:.0f}% |",
         f"| fixed overhead (Python, dispatch, SB3; 8-unit nets, batch 8) | "
         f"{1e3 * r['fixed_overhead_s']:.1f} ms = {r['fixed_overhead_pct']:.1f}% |",
-        f"| ATen ops per update, views left out (about one GPU kernel launch each) | {r['ops_per_update']} |",
+        f"| ATen ops per update, views and profiler markers left out (about one GPU kernel launch "
+        f"each) | {r['ops_per_update']} |",
+    ]
+    if "ops_per_update_gpu_path" in r:
+        lines.append(
+            "| same on a GPU's path (one call per network evaluation; counted on the meta device) | "
+            f"{r['ops_per_update_gpu_path']} |"
+        )
+    lines += [
         "",
         "| ensemble bmm shape (E, rows, 256) x (256, 256) | GFLOP/s |",
         "|---|---|",

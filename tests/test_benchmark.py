@@ -55,8 +55,26 @@ def test_op_counter_leaves_views_out():
     assert counter.n_ops == 2
 
 
+def test_op_counter_leaves_profiler_markers_out():
+    with benchmark.OpCounter() as counter, th.profiler.record_function("a range"):
+        th.ones(3).exp()
+    assert counter.n_ops == 2  # ones, exp
+
+
 def test_ops_per_update_is_stable(model):
     assert benchmark.ops_per_update(model) == benchmark.ops_per_update(model) > 100
+
+
+def test_gpu_path_ops_are_counted_on_meta_without_cpu_chunks():
+    counts = {}
+    for device in ("meta", "cpu"):
+        model = benchmark.make_mpac(MPAC, "SafePointMass-v0", device, net_arch=[8, 8], batch_size=16)
+        benchmark.fill_buffer(model, 40)
+        whole = benchmark.ops_per_update(model)
+        model.critic_target.max_chunk_rows = 16  # targets 48 rows, E-step 64 rows: chunks on a CPU
+        counts[device] = (whole, benchmark.ops_per_update(model))
+    assert counts["meta"][1] == counts["meta"][0]  # one call per evaluation, as on a GPU
+    assert counts["cpu"][1] > counts["cpu"][0]
 
 
 @pytest.mark.parametrize(
