@@ -1,13 +1,15 @@
 """CUDA-graph capture of a training step (``MPAC(cuda_graph=True)``, issue 4).
 
-An MPAC update launches about a thousand small kernels; on a GPU their launch and Python dispatch
-cost, not the arithmetic, bounds the update rate. A CUDA graph records the kernels of one update
-once and replays them with a single launch. That needs a step that
+An MPAC update launches about 600 small kernels (580 ATen ops on a GPU's path, counted on the meta
+device by scripts/benchmark.py); on a GPU their launch and Python dispatch cost, not the arithmetic,
+bounds the update rate. A CUDA graph records the kernels of one update once and replays them with a
+single launch. That needs a step that
 
 - reads its inputs only from tensors (here: the replay sample and the update's pre-drawn noise,
   copied into the graph's own input tensors before every replay),
 - never synchronises with the host (no ``.item()``, no data-dependent Python branches: the update
-  has none, ``tests/test_update_equivalence.py`` checks it), and
+  has none: ``tests/test_update_equivalence.py`` checks it on the CPU, ``tests/test_cuda.py`` on the
+  meta device), and
 - uses optimizers with ``capturable=True`` (their step counters on the device) and a constant
   learning rate (a Python float is baked into the captured kernels).
 
