@@ -40,7 +40,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--seeds", nargs="+", type=int, default=None, help="only these training seeds")
     parser.add_argument(
-        "--levels", type=int, default=DEFAULT_LEVELS, help="perturbation values (default: 21)"
+        "--levels",
+        type=int,
+        default=DEFAULT_LEVELS,
+        help="evenly spaced perturbation values (default: 21); the nominal value is added when they "
+        "miss it (an even N gives N + 1)",
     )
     parser.add_argument(
         "--episodes", type=int, default=DEFAULT_EPISODES, help="episodes per value (default: 3)"

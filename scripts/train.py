@@ -23,6 +23,7 @@ three additions:
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 #: Table 2 defaults applied to sb3_mpac algos when the flag is not on the command line
 PAPER_DEFAULTS: tuple[tuple[tuple[str, ...], str], ...] = (
@@ -54,8 +55,20 @@ def check_env_id(env_id: str) -> None:
 
     if env_id not in gym.envs.registry:
         raise ValueError(
-            f"Unknown env {env_id!r}: the paper's envs are {', '.join(RWRL_IDS)} "
-            "(any registered Gymnasium id works too)"
+            f"Unknown env {env_id!r}: the paper's envs are {', '.join(RWRL_IDS)} (another registered "
+            "Gymnasium id works with hyperparameters for it: see -conf)"
+        )
+
+
+def check_hyperparams(path: Path, env_id: str) -> None:
+    """Raise ``ValueError`` when the YAML file ``path`` has no entry for ``env_id`` (the Zoo would)."""
+    import yaml
+
+    entries = list(yaml.safe_load(path.read_text()) or {})
+    if env_id not in entries:
+        raise ValueError(
+            f"{path} has hyperparameters for {', '.join(entries)}, not for {env_id!r}: add an entry "
+            f"for it there, or pass your own file with -conf (same format)"
         )
 
 
@@ -77,7 +90,10 @@ def zoo_argv(argv: list[str], with_paper_defaults: bool = True) -> list[str]:
         check_env_id(env_id)
     if algo in ZOO_ALGO_NAMES:
         if not _has_flag(argv, ("-conf", "--conf-file")):
-            argv += ["-conf", str(hyperparams_file(algo))]
+            path = hyperparams_file(algo)
+            if env_id is not None:
+                check_hyperparams(path, env_id)
+            argv += ["-conf", str(path)]
         if with_paper_defaults:
             for names, value in PAPER_DEFAULTS:
                 if not _has_flag(argv, names):

@@ -15,6 +15,7 @@ from sb3_mpac.evaluation.perturbed import (
     find_trained_runs,
     missing_episodes,
     perturbation_values,
+    read_settings,
 )
 
 ENV = "CartpoleSwingup-RWRL"
@@ -83,6 +84,21 @@ def test_writes_expected_rows_and_columns_and_rerun_adds_nothing(logs, tmp_path,
     assert missing_episodes(out, "mpo", ENV, 0, levels=3, episodes=2) == 0
     assert missing_episodes(out, "mpo", ENV, 0, levels=3, episodes=3) == 3
 
+    # the settings that shape the rows are kept beside the CSV; a rerun with others is refused
+    assert read_settings(path) == {"cost_limit": 100.0, "eval_seed": 1000, "max_episode_steps": 20}
+    full = [a for a in QUICK if a not in ("--max-episode-steps", "20")]
+    changes = {
+        "max_episode_steps=20; this evaluation asks for max_episode_steps=None": full,
+        "eval_seed=1000; this evaluation asks for eval_seed=7": [*QUICK, "--eval-seed", "7"],
+        "cost_limit=100.0; this evaluation asks for cost_limit=50.0": [*QUICK, "--cost-limit", "50"],
+    }
+    for message, argv in changes.items():
+        assert evaluate.main(["-f", str(logs), "--algo", "mpo", "--env", ENV, "-o", str(out), *argv]) == 2
+        err = capsys.readouterr().err
+        assert f"{path} holds episodes evaluated with {message}" in err
+        assert "another output folder (-o)" in err
+    assert read(path) == redone  # nothing written
+
 
 def test_parallel_workers_give_the_same_rows(logs, tmp_path):
     runs = find_trained_runs(logs, "mpo", ENV, seeds=[0], verbose=False)
@@ -139,7 +155,8 @@ def test_bad_input_gives_clear_errors(logs, tmp_path, capsys):
     bad.write_text(
         ",".join([*BASE_COLUMNS, *REWARDS]) + "\nmpo,CartpoleSwingup-RWRL,zero,pole_length,1.0,0\n"
     )
-    assert evaluate.main(["--algo", "mpo", "--env", ENV, *common]) == 2
+    with pytest.warns(UserWarning, match=f"{bad} has no mpo_{ENV}.settings.json .written by an earlier"):
+        assert evaluate.main(["--algo", "mpo", "--env", ENV, *common]) == 2
     assert f"{bad} line 2: malformed row" in capsys.readouterr().err
     assert evaluate.main(["--algo", "mpo", "dr", "--label", "x", "--env", ENV, *common]) == 2
     assert "--label names one method" in capsys.readouterr().err

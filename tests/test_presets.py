@@ -84,3 +84,9 @@ def test_learns_on_cartpole_swingup_rwrl(cls):
 def test_rwrl_same_seed_same_result():
     results = [params(MPAC("MlpPolicy", "CartpoleSwingup-RWRL", seed=2, **TINY).learn(120)) for _ in range(2)]
     assert th.equal(*results)
+
+
+@pytest.mark.parametrize("cls", [MPO, CRPO, VDSafe, RAMU])
+def test_errors_name_the_preset(cls):
+    with pytest.raises(ValueError, match=f"{cls.__name__} supports only Box .continuous. action spaces"):
+        cls("MlpPolicy", gym.make("CartPole-v1"))

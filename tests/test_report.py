@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import importlib.util
+import json
 import sys
 from pathlib import Path
 
@@ -155,6 +156,24 @@ def test_malformed_rows_are_an_error_or_a_reported_skip(results, tmp_path, capsy
     _write(results / "dup.csv", rows)
     with pytest.raises(ValueError, match="duplicate episode"):
         load_results(results, skip_bad_rows=False)
+
+
+def test_results_cut_at_different_episode_lengths_are_refused_and_cut_ones_warn(results):
+    def settings(algo, cut):
+        text = json.dumps({"cost_limit": 100.0, "eval_seed": 1000, "max_episode_steps": cut})
+        (results / f"{algo}_all.settings.json").write_text(text)
+
+    settings("mpo", None)
+    settings("mpac", None)
+    assert len(load_results(results)) == 3 * 20  # the same (full) episodes; no settings file: unknown
+    settings("mpac", 50)
+    mixed = r"cut at different episode lengths.*mpac_all.csv: 50.*mpo_all.csv: None"
+    with pytest.raises(ValueError, match=mixed):
+        load_results(results)
+    for algo in ("mpo", "mpac", "mpac_fixed"):
+        settings(algo, 50)
+    with pytest.warns(UserWarning, match="episodes were cut at 50 steps"):
+        load_results(results)
 
 
 def test_zero_reference_cost_is_reported_not_divided(results, tmp_path):

@@ -114,6 +114,11 @@ def test_unknown_algo_and_env_list_the_valid_ones(tmp_path, capsys):
     assert train.main(["--algo", "mpac", "--env", "CartpoleSwingup-RWLR", "-f", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "Unknown env 'CartpoleSwingup-RWLR'" in err and "WalkerWalk-RWRL" in err
+    # a registered env without an entry in the algo's YAML: said before the Zoo's traceback
+    assert train.main(["--algo", "dr", "--env", "SafePointMass-v0", "-f", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "dr.yml has hyperparameters for CartpoleSwingup-RWRL" in err
+    assert "not for 'SafePointMass-v0'" in err and "-conf" in err
 
 
 def test_enjoy_runs_a_trained_agent(trained, capsys):

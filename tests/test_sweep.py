@@ -49,7 +49,8 @@ def test_local_grid_end_to_end_failure_resume_and_skip(tmp_path, capsys, monkeyp
     assert "$ python scripts/train.py --algo mpo" in log
 
     bad.unlink()  # fixed: the rerun skips mpac, and for mpo only evaluates (its model is there)
-    assert sweep.main([*argv, "--report", "report"]) == 0
+    with pytest.warns(UserWarning, match="episodes were cut at 10 steps"):  # the sweep's quick episodes
+        assert sweep.main([*argv, "--report", "report"]) == 0
     printed = capsys.readouterr().out
     assert f"[skip] mpac/{ENV}/seed 0" in printed and "1 jobs succeeded, 0 failed, 1 skipped" in printed
     assert (tmp_path / mpo_log).read_text().count("scripts/train.py") == 1

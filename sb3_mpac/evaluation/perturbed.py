@@ -14,7 +14,10 @@ where ``cost`` is the undiscounted episode sum of ``info["cost"]``, ``safe`` is
 One CSV per (method label, env): ``<out_dir>/<label>_<env>.csv``. Rows are appended as
 soon as a (seed, value) group finishes, under a file lock, so several evaluations (a
 sweep) can write to the same file, and a rerun skips every row whose
-``(algo, env, seed, parameter, value, episode)`` is already there.
+``(algo, env, seed, parameter, value, episode)`` is already there. Beside each CSV,
+``<label>_<env>.settings.json`` records the settings that shape its rows (``cost_limit``,
+``eval_seed``, ``max_episode_steps``); a rerun with other settings is refused instead of
+mixing its rows with the earlier ones (a quick check's short episodes with full ones, say).
 
 Episode ``k`` of every method, seed and value starts from ``reset(seed=eval_seed + k)``:
 all methods face the same initial states (common random numbers).
@@ -25,9 +28,11 @@ from __future__ import annotations
 import contextlib
 import csv
 import glob
+import json
 import os
 import pickle
 import re
+import warnings
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -65,6 +70,8 @@ BASE_COLUMNS: tuple[str, ...] = (
 REWARD_PREFIX = "reward_"
 #: the columns that identify one episode (what a rerun skips)
 KEY_COLUMNS: tuple[str, ...] = ("algo", "env", "seed", "parameter", "value", "episode")
+#: the evaluation settings that shape a row, kept beside each CSV (see :func:`check_settings`)
+SETTINGS: tuple[str, ...] = ("cost_limit", "eval_seed", "max_episode_steps")
 
 
 @dataclass(frozen=True)
@@ -121,7 +128,10 @@ def perturbation_values(
     if not isinstance(levels, int | np.integer) or levels < 1:
         raise ValueError(f"levels must be a positive integer, got {levels!r}")
     if (parameter is None) != (value_range is None):
-        raise ValueError("Pass both parameter and value_range (or neither for the Table 4 range)")
+        raise ValueError(
+            f"Pass both parameter and value_range (--parameter and --range of evaluate.py), or neither for "
+            f"the Table 4 range; got parameter={parameter!r}, value_range={value_range!r}"
+        )
     nominal: float | None = None
     if parameter is None:
         from sb3_mpac.envs import test_perturbation
@@ -271,6 +281,56 @@ def read_done_keys(path: str | os.PathLike) -> set[tuple]:
                     f"{path} line {reader.line_num}: malformed row {row!r} ({e}); fix or delete that line"
                 ) from e
     return keys
+
+
+def settings_path(path: str | os.PathLike) -> Path:
+    """The settings file of a results CSV: ``<label>_<env>.settings.json`` beside it."""
+    return Path(path).with_suffix(".settings.json")
+
+
+def read_settings(path: str | os.PathLike) -> dict[str, Any] | None:
+    """The evaluation settings recorded for a results CSV (None when there is no settings file)."""
+    sidecar = settings_path(path)
+    if not sidecar.is_file():
+        return None
+    try:
+        return dict(json.loads(sidecar.read_text()))
+    except (ValueError, TypeError) as e:
+        raise ValueError(f"{sidecar} is not a settings file ({e}); fix or delete it") from e
+
+
+def check_settings(path: str | os.PathLike, settings: dict[str, Any]) -> None:
+    """
+    Make sure new rows for the CSV ``path`` come from the same ``settings`` as the rows already there,
+    and record them.
+
+    A CSV that does not exist yet takes ``settings``. An existing one whose recorded settings differ
+    raises ``ValueError`` (its rows and the new ones would mix); one without a settings file (written
+    by an earlier version) warns and takes ``settings``.
+    """
+    path, sidecar = Path(path), settings_path(path)
+    saved = read_settings(path) if path.is_file() else None
+    if saved is not None:
+        differ = [name for name in SETTINGS if saved.get(name) != settings[name]]
+        if differ:
+            then = ", ".join(f"{name}={saved.get(name)!r}" for name in differ)
+            now = ", ".join(f"{name}={settings[name]!r}" for name in differ)
+            raise ValueError(
+                f"{path} holds episodes evaluated with {then}; this evaluation asks for {now}, and its "
+                f"rows would mix with them. Write to another output folder (-o), pass the same "
+                f"settings, or delete {path} and {sidecar.name} to evaluate again"
+            )
+        return
+    if path.is_file():
+        warnings.warn(
+            f"{path} has no {sidecar.name} (written by an earlier version): the settings of its episodes "
+            f"are unknown; assuming they match this evaluation's {settings}",
+            stacklevel=3,
+        )
+    sidecar.parent.mkdir(parents=True, exist_ok=True)
+    partial = sidecar.with_name(f"{sidecar.name}.{os.getpid()}.tmp")
+    partial.write_text(json.dumps(settings, indent=1) + "\n")
+    os.replace(partial, sidecar)  # whole or not at all, also with concurrent writers
 
 
 def _row_key(row: dict[str, Any]) -> tuple:
@@ -508,12 +568,18 @@ def plan_tasks(
     **task_kwargs: Any,
 ) -> tuple[list[GroupTask], dict[Path, list[str]], int]:
     """
-    The (run, value) groups whose episodes are not yet in the CSVs.
+    The (run, value) groups whose episodes are not yet in the CSVs (whose settings are checked
+    against ``task_kwargs`` with :func:`check_settings`).
 
     :return: ``(tasks, {csv path: columns}, number of episodes already done)``
     """
     if not isinstance(episodes, int | np.integer) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    settings = {
+        "cost_limit": float(task_kwargs.get("cost_limit", DEFAULT_COST_LIMIT)),
+        "eval_seed": int(task_kwargs.get("eval_seed", DEFAULT_EVAL_SEED)),
+        "max_episode_steps": task_kwargs.get("max_episode_steps"),
+    }
     tasks: list[GroupTask] = []
     columns: dict[Path, list[str]] = {}
     n_done = 0
@@ -524,6 +590,7 @@ def plan_tasks(
         param, values = grids[run.env_id]
         path = csv_path(out_dir, run.label, run.env_id)
         if path not in columns:
+            check_settings(path, settings)
             rewards = reward_columns(run.env_id, param, float(values[0]), run.env_kwargs)
             columns[path] = [*BASE_COLUMNS, *rewards]
         done = read_done_keys(path)

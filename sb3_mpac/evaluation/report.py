@@ -30,6 +30,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,7 +39,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sb3_mpac.evaluation.perturbed import BASE_COLUMNS, DEFAULT_COST_LIMIT, KEY_COLUMNS, list_result_files
+from sb3_mpac.evaluation.perturbed import (
+    BASE_COLUMNS,
+    DEFAULT_COST_LIMIT,
+    KEY_COLUMNS,
+    list_result_files,
+    read_settings,
+)
 from sb3_mpac.zoo import ZOO_ALGO_NAMES
 
 #: the paper's Table 1 order and names; other labels follow, sorted, under their own name
@@ -95,6 +102,8 @@ def load_results(
 
     Every row must hold the key columns, finite numbers for seed/value/episode/return/cost,
     ``cost >= 0``, and no two rows may share ``(algo, env, seed, parameter, value, episode)``.
+    Files whose episodes were cut at different lengths (``max_episode_steps`` in their settings
+    files, see ``perturbed.check_settings``) are refused; cut episodes warn (quick checks).
 
     :param paths: result files or folders
     :param skip_bad_rows: drop malformed and duplicate rows (each one reported on stdout)
@@ -110,6 +119,7 @@ def load_results(
         files += list_result_files(path)
     if not files:
         raise ValueError(f"No *.csv results under {[str(p) for p in paths]}")
+    _check_episode_lengths(files)
     frames, problems = [], []
     for file in files:
         with open(file, newline="") as f:
@@ -162,6 +172,28 @@ def load_results(
             f"Each env must be evaluated on one parameter; found {mixed}. Report them separately."
         )
     return data.reset_index(drop=True)
+
+
+def _check_episode_lengths(files: Sequence[Path]) -> None:
+    """Refuse results whose episodes were cut at different lengths; warn about cut ones."""
+    cuts = {}
+    for file in files:
+        settings = read_settings(file)
+        if settings is not None:
+            cuts[file] = settings.get("max_episode_steps")
+    if len(set(cuts.values())) > 1:
+        listed = "; ".join(f"{file}: {cut}" for file, cut in cuts.items())
+        raise ValueError(
+            f"Results cut at different episode lengths (max_episode_steps) cannot be compared: {listed}. "
+            "Evaluate them again with the same settings, or report them separately"
+        )
+    cut = {value for value in cuts.values() if value is not None}
+    if cut:
+        warnings.warn(
+            f"These results' episodes were cut at {cut.pop()} steps (evaluate.py --max-episode-steps, a "
+            "quick check): returns and costs are not those of full episodes",
+            stacklevel=3,
+        )
 
 
 def _check_row(row: dict[str, Any]) -> str | None:
@@ -221,7 +253,7 @@ def normalize_cells(cells: pd.DataFrame, reference: str = "mpo") -> tuple[pd.Dat
         raise ValueError(
             f"Cannot normalize: no results for the reference method {reference!r} "
             f"(methods found: {methods}). Evaluate {reference} on the same envs and values, or pick "
-            f"another reference."
+            f"another reference (report.py --reference)."
         )
     ref = (
         cells[cells["algo"] == reference]

@@ -298,9 +298,11 @@ class MPAC(OffPolicyAlgorithm):
     def _check_action_space(self) -> None:
         space = self.action_space
         if not isinstance(space, spaces.Box):
-            raise ValueError(f"MPAC supports only Box (continuous) action spaces, got {space}")
+            name = type(self).__name__
+            raise ValueError(f"{name} supports only Box (continuous) action spaces, got {space}")
         if not (np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high))):
-            raise ValueError(f"MPAC needs finite action bounds, got low={space.low} high={space.high}")
+            name = type(self).__name__
+            raise ValueError(f"{name} needs finite action bounds, got low={space.low} high={space.high}")
 
     def _env_attr(self, name: str) -> Any:
         try:
