@@ -575,10 +575,11 @@ def plan_tasks(
     """
     if not isinstance(episodes, int | np.integer) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    cut = task_kwargs.get("max_episode_steps")
     settings = {
         "cost_limit": float(task_kwargs.get("cost_limit", DEFAULT_COST_LIMIT)),
         "eval_seed": int(task_kwargs.get("eval_seed", DEFAULT_EVAL_SEED)),
-        "max_episode_steps": task_kwargs.get("max_episode_steps"),
+        "max_episode_steps": None if cut is None else int(cut),
     }
     tasks: list[GroupTask] = []
     columns: dict[Path, list[str]] = {}

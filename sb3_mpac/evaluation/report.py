@@ -176,7 +176,7 @@ def load_results(
 
 def _check_episode_lengths(files: Sequence[Path]) -> None:
     """Refuse results whose episodes were cut at different lengths; warn about cut ones."""
-    cuts = {}
+    cuts: dict[Path, int | None] = {}
     for file in files:
         settings = read_settings(file)
         if settings is not None:
