@@ -16,6 +16,7 @@ from stable_baselines3.common.env_checker import check_env
 import sb3_mpac  # noqa: F401  (registers the ids)
 from sb3_mpac import envs as rwrl_envs
 from sb3_mpac.envs.rwrl import RWRLEnv
+from sb3_mpac.envs.toy import SafePointMassEnv
 
 IDS = rwrl_envs.RWRL_IDS
 WALKER_HINGES = ["right_hip", "right_knee", "right_ankle", "left_hip", "left_knee", "left_ankle"]
@@ -425,3 +426,20 @@ def test_render_modes():
     except Exception as err:  # no OpenGL backend on this machine (set MUJOCO_GL=egl or osmesa)
         pytest.skip(f"MuJoCo rendering unavailable: {err}")
     assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8 and frame.std() > 0
+
+
+def test_toy_env_renders_a_top_view_and_checks_its_render_mode():
+    env = gym.make("SafePointMass-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    image = env.render()
+    assert image.shape == (64, 64, 3) and image.dtype == np.uint8
+    blue, red = (40, 40, 220), (220, 40, 40)
+    assert (image == red).all(axis=-1)[32, 32]  # the hazard at the centre
+    # the mass starts near (-1, -1): a quarter from the left, a quarter from the bottom
+    rows, cols = np.nonzero((image == blue).all(axis=-1))
+    assert 40 <= rows.mean() <= 56 and 8 <= cols.mean() <= 24
+    plain = gym.make("SafePointMass-v0")
+    plain.reset(seed=0)
+    assert plain.render() is None
+    with pytest.raises(ValueError, match="render_mode must be None or 'rgb_array', got 'ansi'"):
+        SafePointMassEnv(render_mode="ansi")

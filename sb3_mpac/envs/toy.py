@@ -10,6 +10,7 @@ components, in [0, 1] each:
 
 and the scalar reward is ``goal * (3 + effort) / 4`` (the same product shape as the dm_control
 rewards). Episodes last ``max_episode_steps`` steps (truncation, never termination).
+``render_mode="rgb_array"`` draws the square [-2, 2]^2 from above: hazard red, goal green, mass blue.
 """
 
 from typing import Any
@@ -28,15 +29,25 @@ class SafePointMassEnv(gym.Env):
     :param max_episode_steps: Episode length (truncation)
     :param hazard_radius: Radius of the hazard disc centred at the origin
     :param speed_limit: Speeds above it cost 1
+    :param render_mode: None or ``"rgb_array"`` (a 64 x 64 top view)
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
     reward_names = ["goal", "effort"]
     reward_risks = ["cvar_0.5", "expectation"]
     constraint_names = ["hazard_and_speed"]
     cost_constraints = ["hazard_and_speed"]
 
-    def __init__(self, max_episode_steps: int = 100, hazard_radius: float = 0.3, speed_limit: float = 1.5):
+    def __init__(
+        self,
+        max_episode_steps: int = 100,
+        hazard_radius: float = 0.3,
+        speed_limit: float = 1.5,
+        render_mode: str | None = None,
+    ):
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
         if max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be a positive integer, got {max_episode_steps}")
         if hazard_radius < 0 or speed_limit <= 0:
@@ -84,3 +95,19 @@ class SafePointMassEnv(gym.Env):
         }
         truncated = self._steps >= self.max_episode_steps
         return self._obs(), reward, False, truncated, info
+
+    def render(self, size: int = 64) -> np.ndarray | None:
+        """A ``(size, size, 3)`` uint8 top view with ``render_mode="rgb_array"`` (else None)."""
+        if self.render_mode != "rgb_array":
+            return None
+        centres = (np.arange(size) + 0.5) / size * 4.0 - 2.0  # pixel centres in [-2, 2]
+        x, y = np.meshgrid(centres, centres[::-1])  # row 0 is the top (y = 2)
+        image = np.full((size, size, 3), 255, dtype=np.uint8)
+        pixel = 4.0 / size
+        for centre, radius, colour in (
+            (np.zeros(2), self.hazard_radius, (220, 40, 40)),
+            (self.goal, 2 * pixel, (40, 180, 40)),
+            (self._position, 2 * pixel, (40, 40, 220)),
+        ):
+            image[np.hypot(x - centre[0], y - centre[1]) <= max(radius, pixel)] = colour
+        return image
