@@ -185,6 +185,14 @@ def test_no_grad_calls_come_in_chunks_only_on_a_cpu():
     assert n_matmuls("meta") == 1 + 3  # elsewhere (a GPU) one call: chunks would only add launches
 
 
+def test_critic_refuses_actions_that_do_not_pair_with_the_observations():
+    critic = make_policy().critic
+    unpaired = "7 action rows cannot be paired with 4 observations"
+    for grad in (True, False):  # the training path and the no-grad path
+        with th.set_grad_enabled(grad), pytest.raises(ValueError, match=unpaired):
+            critic(th.zeros(4, 4), th.zeros(7, 2))
+
+
 def test_adam_is_fused_unless_configured():
     assert make_policy().critic.optimizer.defaults["fused"] is True
     policy = make_policy(optimizer_kwargs=dict(foreach=True))

@@ -296,12 +296,10 @@ class MPAC(OffPolicyAlgorithm):
         discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
 
     def _check_action_space(self) -> None:
-        space = self.action_space
+        space, name = self.action_space, type(self).__name__
         if not isinstance(space, spaces.Box):
-            name = type(self).__name__
             raise ValueError(f"{name} supports only Box (continuous) action spaces, got {space}")
         if not (np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high))):
-            name = type(self).__name__
             raise ValueError(f"{name} needs finite action bounds, got low={space.low} high={space.high}")
 
     def _env_attr(self, name: str) -> Any:

@@ -272,26 +272,25 @@ class EnsembleCritic(nn.Module):
         :return: Q-values ``(E', K * B)``
         """
         n = self.n_members if n_members is None else n_members
-        rows = actions.shape[-2]
+        batch, rows = obs.shape[-2], actions.shape[-2]
+        if rows % batch:
+            raise ValueError(f"{rows} action rows cannot be paired with {batch} observations")
         # Observation block of the first layer, once per state (also when the actions come in chunks)
         if th.is_grad_enabled():
             h_obs = ensemble_matmul(obs, self.first_obs[:n]) + self.first_bias[:n]
             return self._forward(h_obs, actions, n)
         per_state = obs if obs.dim() == 3 else obs.expand(n, *obs.shape)
-        h_obs = self._scratch(5, (n, obs.shape[-2], self.first_obs.shape[-1]), obs)
+        h_obs = self._scratch(5, (n, batch, self.first_obs.shape[-1]), obs)
         h_obs = th.baddbmm(self.first_bias[:n], per_state, self.first_obs[:n], out=h_obs)
         one_call = obs.device.type != "cpu" or rows <= self.max_chunk_rows  # chunks: for CPU caches
         if one_call or obs.dim() != 2 or actions.dim() != 2:
             return self._no_grad_forward(h_obs, actions, n)
-        batch = obs.shape[0]
         if rows == batch:  # ordinary pairs: split states and actions together
             chunk = self.max_chunk_rows
             pairs = zip(h_obs.split(chunk, dim=1), actions.split(chunk), strict=True)
-        elif rows % batch == 0:  # K action batches per state: split whole action batches
+        else:  # K action batches per state: split whole action batches
             step = max(1, self.max_chunk_rows // batch) * batch
             pairs = ((h_obs, chunk) for chunk in actions.split(step))
-        else:
-            raise ValueError(f"{rows} action rows cannot be paired with {batch} observations")
         return th.cat([self._no_grad_forward(h, a, n) for h, a in pairs], dim=1)
 
     def _forward(self, h_obs: th.Tensor, actions: th.Tensor, n: int) -> th.Tensor:
@@ -302,9 +301,7 @@ class EnsembleCritic(nn.Module):
         inplace = not th.is_grad_enabled()  # no autograd: activations may overwrite their input
         h_act = ensemble_matmul(actions, self.first_act[:n])
         batch, rows = h_obs.shape[1], h_act.shape[1]
-        if rows != batch:
-            if rows % batch:
-                raise ValueError(f"{rows} action rows cannot be paired with {batch} observations")
+        if rows != batch:  # K action batches per state (forward checked that B divides the rows)
             h = (h_act.view(n, rows // batch, batch, -1) + h_obs.unsqueeze(1)).view(n, rows, -1)
         else:
             h = h_act + h_obs
@@ -347,8 +344,6 @@ class EnsembleCritic(nn.Module):
         + tanh; bias + ELU) is one pass per row of ``sb3_mpac.common.cpu_kernels``.
         """
         batch, width, rows = h_obs.shape[1], h_obs.shape[2], actions.shape[-2]
-        if rows % batch:
-            raise ValueError(f"{rows} action rows cannot be paired with {batch} observations")
         h = self._scratch(0, (n, rows, width), h_obs)
         per_member = actions if actions.dim() == 3 else actions.expand(n, *actions.shape)
         norm = self.first_norm
