@@ -311,11 +311,6 @@ def record_products(model: MPAC) -> Counter:
     return recorder.calls
 
 
-def bound_seconds(calls: Counter, device: th.device, repeats: int) -> float:
-    """Time of the recorded products at this machine's throughput: the sum of their best replay times."""
-    return bound_statistics(calls, device, repeats)["best"]
-
-
 def bound_statistics(calls: Counter, device: th.device, repeats: int) -> dict[str, float]:
     """The recorded products' time from ``repeats`` replays each: sums of the best and of the median times."""
     best = median = 0.0
@@ -326,10 +321,14 @@ def bound_statistics(calls: Counter, device: th.device, repeats: int) -> dict[st
     return {"best": best, "median": median}
 
 
-def hardware_bound(model: MPAC, repeats: int) -> dict[str, Any]:
-    calls = record_products(model)
+def hardware_bound(model: MPAC, repeats: int, calls: Counter | None = None) -> dict[str, Any]:
+    """
+    Time of the model's matrix products (``calls`` from :func:`record_products`, recorded here if not
+    given) at this machine's throughput: the sum of their best replay times, and the FLOPs replayed.
+    """
+    calls = record_products(model) if calls is None else calls
     total_flops = sum(count * matmul_flops(func, signature) for (func, signature, _), count in calls.items())
-    total_seconds = bound_seconds(calls, model.device, repeats)
+    total_seconds = bound_statistics(calls, model.device, repeats)["best"]
     return {
         "bound_s": total_seconds,
         "bound_flops": total_flops,
@@ -340,7 +339,11 @@ def hardware_bound(model: MPAC, repeats: int) -> dict[str, Any]:
 
 
 def interleaved_fraction(
-    models: dict[str, MPAC], rounds: int, seconds: float, repeats: int
+    models: dict[str, MPAC],
+    rounds: int,
+    seconds: float,
+    repeats: int,
+    calls: dict[str, Counter] | None = None,
 ) -> dict[str, dict[str, Any]]:
     """
     Fraction of the bound of each model, measured in ``rounds`` alternating rounds: each round times
@@ -353,8 +356,11 @@ def interleaved_fraction(
     median replay times (the headline, ``rounds``), and the best update with the best replays
     (``best``). ``strict`` compares the median update with the best replays (what a single quiet
     moment of the matmul library could do against a typical update): lower whenever the host is noisy.
+    ``calls`` holds products already recorded (:func:`record_products`) by model name; the other
+    models' are recorded here.
     """
-    calls = {name: record_products(model) for name, model in models.items()}
+    given = calls or {}
+    calls = {name: given[name] if name in given else record_products(model) for name, model in models.items()}
     out: dict[str, dict[str, Any]] = {}
     for name in models:
         out[name] = {key: [] for key in ("rounds", "best_rounds", "strict_rounds", "update_s", "bound_s")}
@@ -498,7 +504,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     result["mpac_gflop_per_update"] = flops_counted / 1e9
     result["mpac_gflop_analytic"] = {k: v / 1e9 for k, v in flops.items()}
     result["flop_count_agrees"] = flops_counted == flops["total"]
-    bound = hardware_bound(model, repeats=args.repeats)
+    eager_calls = record_products(model)  # the same products for the one bound and the rounds
+    bound = hardware_bound(model, args.repeats, calls=eager_calls)
     result["bound"] = bound
     # Every counted product must have been replayed (a missed op overload would inflate the fraction)
     result["bound_covers_count"] = bound["bound_flops"] == flops_counted
@@ -510,7 +517,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     if device.type == "cpu" and not args.no_fused_kernels:
         compared["fused"] = make_mpac(MPAC, args.env, args.device, fused_kernels=True)
         fill_buffer(compared["fused"], fill)
-    inter = interleaved_fraction(compared, args.rounds, args.seconds, args.repeats)
+    inter = interleaved_fraction(compared, args.rounds, args.seconds, args.repeats, {"eager": eager_calls})
     result["interleaved"] = inter["eager"]
     if "fused" in inter:
         fused = inter["fused"]
@@ -577,6 +584,17 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     return result
 
 
+def fraction_rows(label: str, inter: dict[str, Any]) -> list[str]:
+    """The two table rows of an interleaved fraction (:func:`interleaved_fraction`)."""
+    return [
+        f"| **{label}, {len(inter['rounds'])} interleaved rounds** (median update vs. median replays: "
+        f"median; range) | **{100 * inter['median']:.0f}%**; "
+        f"{100 * inter['min']:.0f}-{100 * inter['max']:.0f}% |",
+        f"| same, best update vs. best replays; strict: median update vs. best replays (medians) | "
+        f"{100 * inter['best_median']:.0f}%; {100 * inter['strict_median']:.0f}% |",
+    ]
+
+
 def table(r: dict[str, Any]) -> str:
     by_threads = ", ".join(f"{k}: {v:.2f}" for k, v in r["mpac_ups_by_threads"].items())
     inter = r["interleaved"]
@@ -599,12 +617,7 @@ def table(r: dict[str, Any]) -> str:
         lines += [
             f"| MPAC updates/s, policy_kwargs fused_kernels=True (median of the rounds) | {fused['ups']:.2f} "
             f"({fused['speedup_over_eager']:.2f}x eager in the same rounds) |",
-            f"| **fraction of the bound, fused_kernels=True, {len(fused['interleaved']['rounds'])} "
-            f"interleaved rounds** (median update vs. median replays: median; range) | "
-            f"**{100 * fused['interleaved']['median']:.0f}%**; "
-            f"{100 * fused['interleaved']['min']:.0f}-{100 * fused['interleaved']['max']:.0f}% |",
-            f"| same, best vs. best; strict (medians) | {100 * fused['interleaved']['best_median']:.0f}%; "
-            f"{100 * fused['interleaved']['strict_median']:.0f}% |",
+            *fraction_rows("fraction of the bound, fused_kernels=True", fused["interleaved"]),
         ]
     if "mpac_cuda_graph_ups" in r:
         lines.append(
@@ -626,11 +639,7 @@ def table(r: dict[str, Any]) -> str:
         f"| MPAC time per update | {1e3 / r['mpac_ups']:.0f} ms |",
         f"| fraction of the bound (one bound vs. the median update; vs. the best update) | "
         f"{100 * r['fraction_of_bound']:.0f}%; {100 * r['fraction_of_bound_best']:.0f}% |",
-        f"| **fraction of the hardware bound, {len(inter['rounds'])} interleaved rounds** (median update vs. "
-        f"median replays: median; range) | **{100 * inter['median']:.0f}%**; "
-        f"{100 * inter['min']:.0f}-{100 * inter['max']:.0f}% |",
-        f"| same, best update vs. best replays; strict: median update vs. best replays (medians) | "
-        f"{100 * inter['best_median']:.0f}%; {100 * inter['strict_median']:.0f}% |",
+        *fraction_rows("fraction of the hardware bound", inter),
         f"| overhead outside matmuls (update - bound) | {r['overhead_outside_matmul_pct']:.0f}% |",
         f"| fixed overhead (Python, dispatch, SB3; 8-unit nets, batch 8) | "
         f"{1e3 * r['fixed_overhead_s']:.1f} ms = {r['fixed_overhead_pct']:.1f}% |",

@@ -40,6 +40,18 @@ def test_interleaved_rounds_give_one_fraction_each(model):
         assert strict <= typical
 
 
+def test_recorded_products_are_reused_not_recorded_again(model, monkeypatch):
+    calls = benchmark.record_products(model)
+
+    def record_again(_model):
+        raise AssertionError("products recorded again")
+
+    monkeypatch.setattr(benchmark, "record_products", record_again)
+    assert benchmark.hardware_bound(model, repeats=1, calls=calls)["bound_flops"] > 0
+    result = benchmark.interleaved_fraction({"a": model}, 1, 0.2, repeats=1, calls={"a": calls})["a"]
+    assert len(result["rounds"]) == 1
+
+
 def test_bound_statistics_best_never_exceeds_median(model):
     calls = benchmark.record_products(model)
     bound = benchmark.bound_statistics(calls, model.device, repeats=3)
