@@ -32,10 +32,10 @@ SMALL = dict(
 )
 
 
-def filled(device: str, **kwargs) -> MPAC:
-    model = MPAC("MlpPolicy", SafePointMassEnv(), seed=0, device=device, **{**SMALL, **kwargs})
+def filled(device: str, cls: type[MPAC] = MPAC, **kwargs) -> MPAC:
+    model = cls("MlpPolicy", SafePointMassEnv(), seed=0, device=device, **{**SMALL, **kwargs})
     model.set_logger(configure(None, []))
-    model.learn(150)  # fills the buffer; learning_starts: no update yet
+    model.learn(150)  # fills the buffer with random actions (learning_starts): no update, no forward pass
     return model
 
 
@@ -79,9 +79,7 @@ def test_update_stays_on_a_device_that_holds_no_data(name):
     which under a CUDA graph would be a host copy or a number frozen into the graph.
     """
     cls, kwargs = META_CONFIGS[name]
-    model = cls("MlpPolicy", SafePointMassEnv(), seed=0, device="meta", **{**SMALL, **kwargs})
-    model.set_logger(configure(None, []))
-    model.learn(150)  # random actions before learning_starts: no forward pass needs data
+    model = filled("meta", cls, **kwargs)
     data = model.replay_buffer.sample(32)
     assert data.observations.device.type == "meta"
     model._update(data, model._draw_noise(32))  # lazy optimizer state
@@ -96,9 +94,7 @@ def test_update_stays_on_a_device_that_holds_no_data(name):
 
 
 def test_meta_device_checks_catch_cpu_tensors_and_host_reads_in_the_update():
-    model = MPAC("MlpPolicy", SafePointMassEnv(), seed=0, device="meta", **SMALL)
-    model.set_logger(configure(None, []))
-    model.learn(150)
+    model = filled("meta")
     data = model.replay_buffer.sample(32)
     model._update(data, model._draw_noise(32))
     # A constant made without device= is seen (meta itself lets some such mixes through)
