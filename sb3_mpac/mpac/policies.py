@@ -357,7 +357,9 @@ class EnsembleCritic(nn.Module):
             # (native_layer_norm.out computes into a temporary and copies: slower than a new buffer)
             normalized = F.layer_norm(h, (width,), norm._unit_weight, norm._zero_bias, norm.eps)
             h = th.addcmul(norm.bias[:n], normalized, norm.weight[:n], out=normalized).tanh_()
-        slot = 1
+        # The first layer's activations are in slot 0 (the fused path works in place there), so the
+        # hidden layers write to slots 1, 0, 1, ...: a matmul must never write into its own input
+        slot = 0
         for layer in self.hidden:
             slot = 1 - slot  # ping-pong between the two activation buffers
             out = self._scratch(slot, (n, rows, layer.weight.shape[-1]), h)
