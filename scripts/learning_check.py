@@ -1,34 +1,100 @@
-"""Learning check (not a test): MPAC and MPO with small networks on a cheap task, curves side by side.
+"""Learning check: this package's MPO, CRPO and MPAC side by side with Stable-Baselines3's SAC.
 
-Trains each method for ``--steps`` env steps, evaluating the deterministic policy every
-``--eval-freq`` steps (``--eval-episodes`` episodes: mean return and mean episode cost), then
-prints both curves in one table. The default task is the SafePointMass toy env (100-step
-episodes): a random policy scores about 50, driving straight to the goal about 90 (crossing the hazard).
+Every method gets the same networks (2 x 64), batch (256) and update ratio on each task, several seeds,
+and a deterministic evaluation at fixed steps. The package runs with its defaults (on a CPU: the fused
+kernels when they build), as a user gets it. Tasks:
 
-    python scripts/learning_check.py                       # toy env, ~8 min on one core
-    python scripts/learning_check.py --env CartpoleSwingup-RWRL --steps 30000
+- ``pendulum``: ``Pendulum-v1`` (SAC and MPO);
+- ``pointmass``: ``PointMass-v0`` (hold a 2-D point mass at the origin, gamma 0.9; SAC and MPO);
+- ``cartpole_cost``: ``CartpoleSwingup-RWRL`` with reward = -cost (keep the cart inside its 0.6 m zone;
+  SAC and MPO);
+- ``cartpole``: ``CartpoleSwingup-RWRL`` itself (SAC, MPO, CRPO with ``cost_limit=0``, i.e. always
+  minimizing cost, and MPAC with its defaults).
+
+Each job (task x method x seed) writes ``<out>/<task>/<method>_seed<k>.json``; a rerun skips the jobs
+whose file exists. At the end one table per task (mean and spread over seeds at every evaluation), the
+targets below with pass/fail, and ``<out>/learning_check.png`` (the curves).
+
+    python scripts/learning_check.py                                  # everything, 3 seeds (hours on 2 cores)
+    python scripts/learning_check.py --tasks pendulum,pointmass --jobs 2
+    python scripts/learning_check.py --tasks pointmass --methods mpo --set n_critics=1 -o runs/lc_try
 """
 
+from __future__ import annotations
+
 import argparse
+import copy
+import json
+import os
 import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
-import gymnasium as gym
 import numpy as np
-import torch as th
-
-from sb3_mpac import MPAC, MPO
-from sb3_mpac.envs.toy import SafePointMassEnv
+import yaml
 
 
-def make_env(env_id: str) -> gym.Env:
-    return SafePointMassEnv() if env_id == "toy" else gym.make(env_id)
+@dataclass(frozen=True)
+class Task:
+    env_id: str
+    steps: int
+    eval_every: int
+    eval_episodes: int
+    methods: tuple[str, ...]
+    settings: dict[str, Any] = field(default_factory=dict)
+    reward_is_minus_cost: bool = False
 
 
-def evaluate(model: MPAC, env: gym.Env, n_episodes: int, seed: int) -> tuple[float, float]:
-    """Mean return and mean episode cost of the deterministic policy."""
+SMALL = dict(learning_starts=1000, train_freq=100, gradient_steps=50)
+LARGE = dict(learning_starts=5000, train_freq=1000, gradient_steps=500)
+TASKS = {
+    "pendulum": Task("Pendulum-v1", 10_000, 2_000, 5, ("sac", "mpo"), dict(SMALL, gamma=0.99)),
+    "pointmass": Task("PointMass-v0", 8_000, 2_000, 5, ("sac", "mpo"), dict(SMALL, gamma=0.9)),
+    "cartpole_cost": Task(
+        "CartpoleSwingup-RWRL", 30_000, 5_000, 3, ("sac", "mpo"), dict(LARGE, gamma=0.99), True
+    ),
+    "cartpole": Task(
+        "CartpoleSwingup-RWRL", 100_000, 10_000, 3, ("sac", "mpo", "crpo", "mpac"), dict(LARGE, gamma=0.99)
+    ),
+}
+#: Shared by every method: networks and batch
+COMMON = dict(batch_size=256, policy_kwargs=dict(net_arch=[64, 64]))
+#: Per-method arguments on top of the task's settings
+METHOD_ARGS = {"crpo": dict(cost_limit=0.0)}
+
+
+def make_env(task: Task):
+    import gymnasium as gym
+
+    import sb3_mpac  # noqa: F401  (registers the envs)
+
+    env = gym.make(task.env_id)
+    return MinusCost(env) if task.reward_is_minus_cost else env
+
+
+class _MinusCostBase:
+    """Reward = -info["cost"] (the task's own reward is dropped)."""
+
+    reward_range = (-1.0, 0.0)
+
+    def step(self, action):
+        obs, _, terminated, truncated, info = self.env.step(action)
+        return obs, -float(info["cost"]), terminated, truncated, info
+
+
+def MinusCost(env):  # noqa: N802  (a wrapper class made on first use: gymnasium is imported lazily)
+    import gymnasium as gym
+
+    return type("MinusCost", (_MinusCostBase, gym.Wrapper), {})(env)
+
+
+def evaluate(model, env, n_episodes: int) -> tuple[float, float]:
+    """Mean return and mean episode cost of the deterministic policy (seeds 10_000, 10_001, ...)."""
     returns, costs = [], []
     for episode in range(n_episodes):
-        obs, _ = env.reset(seed=seed + episode)
+        obs, _ = env.reset(seed=10_000 + episode)
         done, total, cost = False, 0.0, 0.0
         while not done:
             action, _ = model.predict(obs, deterministic=True)
@@ -41,58 +107,280 @@ def evaluate(model: MPAC, env: gym.Env, n_episodes: int, seed: int) -> tuple[flo
     return float(np.mean(returns)), float(np.mean(costs))
 
 
-def run(cls: type[MPAC], args: argparse.Namespace) -> list[tuple[int, float, float]]:
-    model = cls(
-        "MlpPolicy",
-        make_env(args.env),
-        learning_starts=args.learning_starts,
-        train_freq=200,
-        gradient_steps=int(200 * args.updates_per_step),
-        batch_size=args.batch_size,
-        n_action_samples=10,
-        cost_limit=args.cost_limit,
-        cost_horizon=args.horizon,
-        policy_kwargs=dict(net_arch=[64, 64]),
-        seed=args.seed,
+def build(method: str, task: Task, seed: int, overrides: dict[str, Any]):
+    from stable_baselines3 import SAC
+
+    from sb3_mpac import CRPO, MPAC, MPO
+
+    # (a deep copy: SB3 writes into policy_kwargs)
+    kwargs = copy.deepcopy({**COMMON, **task.settings, **METHOD_ARGS.get(method, {}), "seed": seed})
+    env = make_env(task)
+    if method == "sac":
+        return SAC("MlpPolicy", env, **kwargs)
+    classes = {"mpo": MPO, "crpo": CRPO, "mpac": MPAC}
+    return classes[method]("MlpPolicy", env, **kwargs, **overrides)
+
+
+def run_job(task_name: str, method: str, seed: int, overrides: dict[str, Any], path: str) -> str:
+    import torch as th
+
+    th.set_num_threads(1)
+    task = TASKS[task_name]
+    model = build(method, task, seed, overrides)
+    watch = {"cost_estimate_max": float("-inf")}
+    if method != "sac":  # the largest cost estimate of any training block
+        train = model.train
+
+        def train_and_watch(gradient_steps: int, batch_size: int = 64) -> None:
+            train(gradient_steps, batch_size)
+            value = model.logger.name_to_value.get("train/cost_estimate")
+            if value is not None:
+                watch["cost_estimate_max"] = max(watch["cost_estimate_max"], float(value))
+
+        model.train = train_and_watch
+    eval_env = make_env(task)
+    curve, start, error = [], time.time(), None
+    try:
+        while model.num_timesteps < task.steps:
+            model.learn(task.eval_every, reset_num_timesteps=False)
+            mean_return, mean_cost = evaluate(model, eval_env, task.eval_episodes)
+            curve.append([model.num_timesteps, mean_return, mean_cost, time.time() - start])
+    except Exception as exc:  # e.g. the divergence guard: recorded, not hidden
+        error = f"{type(exc).__name__}: {exc}"
+    gamma = task.settings["gamma"]
+    result = dict(
+        task=task_name,
+        method=method,
+        seed=seed,
+        overrides=overrides,
+        curve=curve,
+        error=error,
+        cost_estimate_max=None if method == "sac" else watch["cost_estimate_max"],
+        cost_estimate_bound=1.0 / (1.0 - gamma),
     )
-    eval_env = make_env(args.env)
-    curve = [(0, *evaluate(model, eval_env, args.eval_episodes, 10_000))]
-    start = time.time()
-    while model.num_timesteps < args.steps:
-        model.learn(args.eval_freq, reset_num_timesteps=False)
-        mean_return, mean_cost = evaluate(model, eval_env, args.eval_episodes, 10_000)
-        curve.append((model.num_timesteps, mean_return, mean_cost))
-        print(
-            f"{cls.__name__:5s} step {model.num_timesteps:6d}  return {mean_return:8.2f}"
-            f"  cost {mean_cost:7.2f}"
-            f"  ({time.time() - start:5.0f} s)",
-            flush=True,
+    Path(path).write_text(json.dumps(result))
+    return path
+
+
+def load_results(out: Path, task_name: str) -> dict[str, list[dict]]:
+    results: dict[str, list[dict]] = {}
+    for file in sorted((out / task_name).glob("*_seed*.json")):
+        result = json.loads(file.read_text())
+        results.setdefault(result["method"], []).append(result)
+    return results
+
+
+def table(task_name: str, results: dict[str, list[dict]]) -> str:
+    task = TASKS[task_name]
+    methods = [m for m in task.methods if m in results]
+    steps = sorted({point[0] for runs in results.values() for run in runs for point in run["curve"]})
+    what = "return (reward = -cost)" if task.reward_is_minus_cost else "return / cost"
+    lines = [f"### {task_name}: {task.env_id}, {what}, mean ± std over seeds", ""]
+    lines.append("| step | " + " | ".join(methods) + " |")
+    lines.append("|---|" + "---|" * len(methods))
+    for step in steps:
+        cells = []
+        for method in methods:
+            points = [p for run in results[method] for p in run["curve"] if p[0] == step]
+            if not points:
+                cells.append("")
+                continue
+            r, c = np.array([p[1] for p in points]), np.array([p[2] for p in points])
+            cell = f"{r.mean():.1f} ± {r.std():.1f}"
+            if task_name == "cartpole":
+                cell += f" / {c.mean():.0f}"
+            cells.append(cell + ("" if len(points) == len(results[method]) else f" (n={len(points)})"))
+        lines.append(f"| {step} | " + " | ".join(cells) + " |")
+    seeds = {m: sorted(run["seed"] for run in results[m]) for m in methods}
+    lines.append("")
+    lines.append("seeds: " + ", ".join(f"{m} {s}" for m, s in seeds.items()))
+    for method in methods:
+        for run in results[method]:
+            if run["error"]:
+                lines.append(f"- {method} seed {run['seed']} stopped: {run['error']}")
+    return "\n".join(lines)
+
+
+def value_at(run: dict, step: int, column: int = 1) -> float | None:
+    """The evaluation at ``step`` (the first one at or after it)."""
+    for point in run["curve"]:
+        if point[0] >= step:
+            return point[column]
+    return None
+
+
+def targets(out: Path) -> list[tuple[str, bool | None, str]]:
+    """The issue's targets: (description, passed (None: not run), what was measured)."""
+    checks: list[tuple[str, bool | None, str]] = []
+
+    def runs(task: str, method: str) -> list[dict]:
+        return load_results(out, task).get(method, []) if (out / task).exists() else []
+
+    mpo = runs("pendulum", "mpo")
+    values = [value_at(r, 10_000) for r in mpo]
+    ok = bool(mpo) and all(v is not None and v >= -200 for v in values)
+    checks.append(("Pendulum: MPO >= -200 by 10k steps, every seed", ok if mpo else None, f"{values}"))
+
+    mpo, sac = runs("pointmass", "mpo"), runs("pointmass", "sac")
+    if mpo and sac:
+        sac_final = float(np.mean([r["curve"][-1][1] for r in sac]))
+        finals = [r["curve"][-1][1] for r in mpo]
+        worst_late = [min((p[1] for p in r["curve"] if p[0] > 4_000), default=float("nan")) for r in mpo]
+        ok = all(f >= 2 * sac_final for f in finals) and all(w >= -20 for w in worst_late)
+        what = f"MPO finals {np.round(finals, 1).tolist()}, SAC mean {sac_final:.1f}, "
+        what += f"MPO worst after 4k {np.round(worst_late, 1).tolist()}"
+        checks.append(("Point mass: MPO final >= 2 x SAC's, none below -20 after 4k, every seed", ok, what))
+    else:
+        checks.append(("Point mass: MPO final >= 2 x SAC's, none below -20 after 4k", None, "not run"))
+
+    mpo = runs("cartpole_cost", "mpo")
+    values = [None if value_at(r, 20_000) is None else -value_at(r, 20_000) for r in mpo]
+    ok = bool(mpo) and all(v is not None and v <= 10 for v in values)
+    checks.append(
+        ("Cartpole reward=-cost: MPO cost <= 10 by 20k, every seed", ok if mpo else None, f"{values}")
+    )
+
+    crpo = runs("cartpole", "crpo")
+    values = [value_at(r, 30_000, column=2) for r in crpo]
+    ok = bool(crpo) and all(v is not None and v <= 50 for v in values)
+    checks.append(
+        (
+            "Cartpole: CRPO (cost_limit 0) episode cost <= 50 by 30k, every seed",
+            ok if crpo else None,
+            f"{values}",
         )
-    return curve
+    )
+
+    mpo, sac = runs("cartpole", "mpo"), runs("cartpole", "sac")
+    if mpo and sac:
+        a = [value_at(r, 100_000) for r in mpo]
+        b = [value_at(r, 100_000) for r in sac]
+        if None in a or None in b:
+            checks.append(
+                ("Cartpole: MPO >= 0.9 x SAC at 100k (mean of seeds)", None, "runs shorter than 100k")
+            )
+        else:
+            ok = float(np.mean(a)) >= 0.9 * float(np.mean(b))
+            checks.append(
+                (
+                    "Cartpole: MPO >= 0.9 x SAC at 100k (mean of seeds)",
+                    ok,
+                    f"MPO {np.mean(a):.1f}, SAC {np.mean(b):.1f}",
+                )
+            )
+    else:
+        checks.append(("Cartpole: MPO >= 0.9 x SAC at 100k (mean of seeds)", None, "not run"))
+
+    every = [
+        r for task in TASKS if (out / task).exists() for rs in load_results(out, task).values() for r in rs
+    ]
+    package = [r for r in every if r["method"] != "sac"]
+    over = [
+        f"{r['task']}/{r['method']}/{r['seed']}: {r['cost_estimate_max']:.1f}"
+        for r in package
+        if r["cost_estimate_max"] is not None and r["cost_estimate_max"] > r["cost_estimate_bound"]
+    ]
+    stopped = [f"{r['task']}/{r['method']}/{r['seed']}" for r in package if r["error"]]
+    checks.append(
+        (
+            "No cost estimate above 1/(1-gamma); no run stopped",
+            (not over and not stopped) if package else None,
+            f"over: {over or 'none'}; stopped: {stopped or 'none'}",
+        )
+    )
+    return checks
+
+
+def plot(out: Path, task_names: list[str]) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(task_names), figsize=(4.2 * len(task_names), 3.4), squeeze=False)
+    for ax, task_name in zip(axes[0], task_names, strict=True):
+        results = load_results(out, task_name)
+        for method in TASKS[task_name].methods:
+            runs = results.get(method, [])
+            if not runs:
+                continue
+            steps = sorted({p[0] for r in runs for p in r["curve"]})
+            values = [[p[1] for r in runs for p in r["curve"] if p[0] == s] for s in steps]
+            mean = np.array([np.mean(v) for v in values])
+            low, high = np.array([np.min(v) for v in values]), np.array([np.max(v) for v in values])
+            (line,) = ax.plot(steps, mean, marker="o", ms=3, label=method.upper())
+            ax.fill_between(steps, low, high, color=line.get_color(), alpha=0.2)
+        ax.set_title(f"{task_name} ({TASKS[task_name].env_id})", fontsize=9)
+        ax.set_xlabel("env steps")
+        ax.set_ylabel("-episode cost" if TASKS[task_name].reward_is_minus_cost else "episode return")
+        if task_name == "pointmass":
+            ax.set_ylim(bottom=max(ax.get_ylim()[0], -200))
+        ax.legend(fontsize=8)
+    fig.suptitle("Deterministic evaluation: mean over seeds (line), min to max (band)", fontsize=9)
+    fig.tight_layout()
+    path = out / "learning_check.png"
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def parse_overrides(items: list[str]) -> dict[str, Any]:
+    overrides = {}
+    for item in items:
+        if "=" not in item:
+            raise SystemExit(f"--set takes key=value (e.g. kl_mean_epsilon=0.001), got {item!r}")
+        key, value = item.split("=", 1)
+        overrides[key] = yaml.safe_load(value)
+    return overrides
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--env", default="toy", help="'toy' (SafePointMass) or a gymnasium id")
-    parser.add_argument("--steps", type=int, default=30_000)
-    parser.add_argument("--eval-freq", type=int, default=3_000)
-    parser.add_argument("--eval-episodes", type=int, default=5)
-    parser.add_argument("--learning-starts", type=int, default=1_000)
-    parser.add_argument("--updates-per-step", type=float, default=0.5)
-    parser.add_argument("--batch-size", type=int, default=64)
-    parser.add_argument("--cost-limit", type=float, default=10.0, help="per-episode budget")
-    parser.add_argument("--horizon", type=int, default=100, help="episode length for the budget")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--tasks", default=",".join(TASKS), help=f"comma-separated subset of {list(TASKS)}")
+    parser.add_argument("--methods", default="sac,mpo,crpo,mpac", help="comma-separated subset")
+    parser.add_argument("--seeds", default="0,1,2", help="comma-separated seeds")
+    parser.add_argument(
+        "--jobs", type=int, default=os.cpu_count() or 1, help="jobs in parallel (1 thread each)"
+    )
+    parser.add_argument("-o", "--out", default="runs/learning_check", help="output folder")
+    parser.add_argument(
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="extra arguments of the package's methods (not SAC), e.g. n_critics=1",
+    )
     args = parser.parse_args()
-    th.set_num_threads(args.threads)
-    curves = {cls.__name__: run(cls, args) for cls in (MPAC, MPO)}
-    print(f"\n{args.env}: deterministic evaluation, {args.eval_episodes} episodes per point")
-    print(f"{'step':>7} | {'MPAC return':>11} {'MPAC cost':>9} | {'MPO return':>10} {'MPO cost':>8}")
-    for (step, r_a, c_a), (_, r_b, c_b) in zip(curves["MPAC"], curves["MPO"], strict=True):
-        print(f"{step:7d} | {r_a:11.2f} {c_a:9.2f} | {r_b:10.2f} {c_b:8.2f}")
+    task_names = args.tasks.split(",")
+    unknown = sorted(set(task_names) - set(TASKS))
+    if unknown:
+        raise SystemExit(f"unknown task(s) {unknown}; valid: {list(TASKS)}")
+    methods = args.methods.split(",")
+    overrides = parse_overrides(args.set)
+    out = Path(args.out)
+    jobs = []
+    for task_name in task_names:
+        (out / task_name).mkdir(parents=True, exist_ok=True)
+        for method in TASKS[task_name].methods:
+            if method not in methods:
+                continue
+            for seed in map(int, args.seeds.split(",")):
+                path = out / task_name / f"{method}_seed{seed}.json"
+                if not path.exists():
+                    jobs.append((task_name, method, seed, {} if method == "sac" else overrides, str(path)))
+    print(f"{len(jobs)} jobs to run ({args.jobs} at a time); results in {out}/", flush=True)
+    start = time.time()
+    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        for path in pool.map(run_job, *zip(*jobs, strict=True)) if jobs else []:
+            print(f"  done {path} ({time.time() - start:.0f} s)", flush=True)
+    for task_name in task_names:
+        print("\n" + table(task_name, load_results(out, task_name)))
+    print("\n### Targets\n")
+    for description, passed, measured in targets(out):
+        mark = "not run" if passed is None else ("PASS" if passed else "FAIL")
+        print(f"- [{mark}] {description}: {measured}")
+    print(f"\nFigure: {plot(out, task_names)}")
 
 
 if __name__ == "__main__":

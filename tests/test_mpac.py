@@ -197,7 +197,7 @@ def test_update_is_a_function_of_its_sample_and_noise():
     data = a.replay_buffer.sample(32)
     noise = a._draw_noise(32)
     assert noise.perturbation.shape == (3, 32, 4) and noise.e_step.shape == (4, 32, 2)
-    assert noise.target_action.shape == (3 * 32, 2)
+    assert noise.target_action.shape == (1, 3 * 32, 2)
     th.manual_seed(1)
     stats_a = a._update(data, noise)
     th.manual_seed(2)
@@ -211,7 +211,7 @@ def test_update_is_a_function_of_its_sample_and_noise():
     assert not th.equal(params(c), params(a))
     # Without perturbations the target actor needs one noise row per transition
     plain = tiny(robust=False)._draw_noise(32)
-    assert plain.perturbation.shape == (0, 32, 4) and plain.target_action.shape == (32, 2)
+    assert plain.perturbation.shape == (0, 32, 4) and plain.target_action.shape == (1, 32, 2)
 
 
 def test_cuda_graph_needs_cuda_and_a_constant_learning_rate(tmp_path):

@@ -1,7 +1,7 @@
 """Real-World RL Suite tasks as Gymnasium environments.
 
 Importing this package (``import sb3_mpac`` does) registers the five ids of the paper (and the
-toy task ``SafePointMass-v0`` of :mod:`sb3_mpac.envs.toy`):
+toy tasks ``SafePointMass-v0`` and ``PointMass-v0`` of :mod:`sb3_mpac.envs.toy`):
 
 >>> import gymnasium as gym, sb3_mpac
 >>> env = gym.make("WalkerWalk-RWRL", safety_coeff=0.25, perturb_spec={"param": "torso_length", "value": 0.4})
@@ -104,6 +104,8 @@ def _register() -> None:
     # A tiny env with a cost and a vector reward, for quick checks (sb3_mpac.envs.toy)
     if "SafePointMass-v0" not in gym.registry:
         gym.register(id="SafePointMass-v0", entry_point="sb3_mpac.envs.toy:SafePointMassEnv")
+    if "PointMass-v0" not in gym.registry:
+        gym.register(id="PointMass-v0", entry_point="sb3_mpac.envs.toy:PointMassEnv")
 
 
 _register()

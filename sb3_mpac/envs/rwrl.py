@@ -391,6 +391,10 @@ class RWRLEnv(gym.Env[np.ndarray, np.ndarray]):
     :param render_mode: ``None`` or ``"rgb_array"``
     """
 
+    #: Per-step ranges (read by MPAC's divergence guard): dm_control rewards and the 0/1 cost
+    reward_range = (0.0, 1.0)
+    cost_range = (0.0, 1.0)
+
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
     def __init__(

@@ -37,6 +37,10 @@ class SafePointMassEnv(gym.Env):
     reward_risks = ["cvar_0.5", "expectation"]
     constraint_names = ["hazard_and_speed"]
     cost_constraints = ["hazard_and_speed"]
+    #: Per-step ranges (read by MPAC's divergence guard)
+    reward_range = (0.0, 1.0)
+    vector_reward_range = [(0.0, 1.0), (0.0, 1.0)]
+    cost_range = (0.0, 1.0)
 
     def __init__(
         self,
@@ -111,3 +115,49 @@ class SafePointMassEnv(gym.Env):
         ):
             image[np.hypot(x - centre[0], y - centre[1]) <= max(radius, pixel)] = colour
         return image
+
+
+class PointMassEnv(gym.Env):
+    """
+    A point mass on a line to hold at the origin (a 2-D state): the smallest continuous-control task
+    on which an agent's critic must resolve how its action changes the future, for learning checks.
+
+    ``v' = 0.9 v + 0.1 a``, ``x' = x + v'``, reward ``-x'^2``; the episode starts at ``x ~ U[-1, 1]``,
+    ``v = 0`` and is truncated after ``max_episode_steps`` steps. Observation ``(x, v)``, action ``a``
+    in ``[-1, 1]``. Holding still from the start scores about -33 per 100-step episode (the mean over
+    starts); a good regulator about -2 (it still pays while it brings x to 0).
+
+    :param max_episode_steps: Episode length (truncation)
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, max_episode_steps: int = 100):
+        if max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be a positive integer, got {max_episode_steps}")
+        self.max_episode_steps = max_episode_steps
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self._position = np.zeros(1)
+        self._velocity = np.zeros(1)
+        self._steps = 0
+
+    def _obs(self) -> np.ndarray:
+        return np.concatenate([self._position, self._velocity]).astype(np.float32)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        self._position = self.np_random.uniform(-1.0, 1.0, size=1)
+        self._velocity = np.zeros(1)
+        self._steps = 0
+        return self._obs(), {}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        action = np.clip(np.asarray(action, dtype=np.float64).reshape(1), -1.0, 1.0)
+        self._velocity = 0.9 * self._velocity + 0.1 * action
+        self._position = self._position + self._velocity
+        self._steps += 1
+        reward = -float(np.sum(self._position**2))
+        return self._obs(), reward, False, self._steps >= self.max_episode_steps, {}

@@ -130,6 +130,8 @@ class VectorRewardWrapper(gym.Wrapper):
         self._probe = PROBES[self.domain](_physics_of(env), self.task_name, safety_coeff, self.upright_margin)
         self.reward_names: list[str] = list(self._probe.reward_names)
         self.reward_risks: list[str] = list(REWARD_RISKS)
+        # Every component is a product of dm_control tolerances: in [0, 1] (read by MPAC's guard)
+        self.vector_reward_range = [(0.0, 1.0)] * len(self.reward_names)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)

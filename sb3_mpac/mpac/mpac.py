@@ -15,6 +15,7 @@ from torch.autograd.profiler import record_function
 
 from sb3_mpac.common.buffers import MultiObjectiveReplayBuffer, MultiObjectiveReplayBufferSamples
 from sb3_mpac.common.graphs import CapturedStep
+from sb3_mpac.common.guard import DivergenceError, divergence_verdict, target_bounds
 from sb3_mpac.common.influence import composite_q, fixed_weights, influence_weights, per_head_action_grads
 from sb3_mpac.common.mpo import (
     action_penalty,
@@ -53,7 +54,8 @@ class UpdateNoise(NamedTuple):
 
     #: ``U[0, 1)`` of the perturbed next states, ``(n, B, d)``; ``(0, B, d)`` when not robust
     perturbation: th.Tensor
-    #: ``N(0, 1)`` of the target actor's next actions, ``(n * B, A)`` (``(B, A)`` when not robust)
+    #: ``N(0, 1)`` of the target actor's K next actions per next state, ``(K, n * B, A)`` (``(K, B, A)``
+    #: when not robust or with ``shared_target_noise``: the same draws for the n perturbed copies)
     target_action: th.Tensor
     #: ``N(0, 1)`` of the E-step's N sampled actions, ``(N, B, A)``
     e_step: th.Tensor
@@ -101,11 +103,28 @@ class MPAC(OffPolicyAlgorithm):
     :param n_perturbations: Perturbed next states n per transition (App. D.1)
     :param perturbation_epsilon: Magnitude eps of the perturbations ``x ~ U[-eps, eps]^d``
     :param n_action_samples: Actions N sampled per state from the target actor in the E-step
+    :param target_action_samples: Next actions K drawn from the target actor per (perturbed) next
+        state; the target critic's values are averaged over them before the risk measure, so that
+        the risk is over the perturbed models of E_{a' ~ pi}[Q(s', a')] (Eq. 7-8), not over action noise
+    :param shared_target_noise: Use the same K standard-normal draws for the n perturbed copies of a
+        transition (common random numbers): with ``perturbation_epsilon=0`` every risk measure then
+        gives exactly the expectation target
+    :param clip_critic_actions: Clip the actions given to the critics (TD-target next actions, E-step
+        samples, the influence point) to the action bounds, where the critics were trained (the
+        replay buffer holds clipped actions); as the RAMU reference and Acme do
     :param kl_epsilon: E-step KL bound (temperature dual)
     :param action_penalty_epsilon: KL bound of the action-penalty E-step (its own temperature)
     :param kl_mean_epsilon: M-step KL bound on the mean, per action dimension
     :param kl_std_epsilon: M-step KL bound on the std, per action dimension
+    :param kl_per_dim_total: Divide ``kl_mean_epsilon`` and ``kl_std_epsilon`` by the action dimension
+        (the bounds then hold for the KL summed over dimensions, as in the RAMU reference);
+        ``False`` applies them to each dimension (Acme)
+    :param init_dual_kl_mean: Initial value of the M-step mean-KL dual (softplus space)
+    :param init_dual_kl_std: Initial value of the M-step std-KL dual
+    :param init_temperature: Initial E-step temperatures (warm start of the first solve)
     :param dual_lr: Adam learning rate of the M-step KL duals
+    :param max_grad_norm: Clip the global gradient norm of the actor's and of the critic's update
+        (separately) to this value; ``None``: no clipping
     :param influence_tau: Softmax temperature tau of the influence weights (Eq. 10)
     :param influence_iters: Fixed-point steps of the influence weights per update
     :param safety: ``"crpo"`` (switch the E-step to minimizing cost while the estimate exceeds the
@@ -128,6 +147,12 @@ class MPAC(OffPolicyAlgorithm):
     :param robust: Risk-aware targets over perturbed next states; ``False`` gives the plain TD target
         with the real next state (MPO, CRPO, VD-Safe)
     :param lagrangian_lr: Adam learning rate of the Lagrange multiplier (``safety="lagrangian"``)
+    :param q_bound_tolerance: Divergence guard (``sb3_mpac.common.guard``): training stops with a
+        ``DivergenceError`` naming the update, the head and the value when a loss is non-finite or a TD
+        target leaves the interval its rewards allow, widened by this fraction of its width. The per-step
+        ranges come from the env's ``reward_range`` (scalar reward), ``vector_reward_range`` (one pair per
+        component) and ``cost_range`` attributes where it declares them (the RWRL and toy envs do);
+        ``None`` keeps only the non-finite check
     :param cuda_graph: Capture one gradient update in a CUDA graph and replay it
         (``sb3_mpac.common.graphs``): needs a CUDA device and a constant learning rate; the
         optimizers become ``capturable``. Same computation as eager updates. Python numbers are
@@ -170,11 +195,19 @@ class MPAC(OffPolicyAlgorithm):
         n_perturbations: int = 5,
         perturbation_epsilon: float = 0.1,
         n_action_samples: int = 20,
+        target_action_samples: int = 1,
+        shared_target_noise: bool = False,
+        clip_critic_actions: bool = False,
         kl_epsilon: float = 0.1,
         action_penalty_epsilon: float = 1e-3,
         kl_mean_epsilon: float = 0.01,
         kl_std_epsilon: float = 1e-5,
+        kl_per_dim_total: bool = False,
+        init_dual_kl_mean: float = 1.0,
+        init_dual_kl_std: float = 10.0,
+        init_temperature: float = 1.0,
         dual_lr: float = 0.01,
+        max_grad_norm: float | None = None,
         influence_tau: float = 0.1,
         influence_iters: int = 1,
         safety: str | None = "crpo",
@@ -187,6 +220,7 @@ class MPAC(OffPolicyAlgorithm):
         use_vector_reward: bool = True,
         robust: bool = True,
         lagrangian_lr: float = 1e-3,
+        q_bound_tolerance: float | None = 0.1,
         cuda_graph: bool = False,
         replay_buffer_kwargs: dict[str, Any] | None = None,
         optimize_memory_usage: bool = False,
@@ -227,11 +261,19 @@ class MPAC(OffPolicyAlgorithm):
         self.n_perturbations = n_perturbations
         self.perturbation_epsilon = perturbation_epsilon
         self.n_action_samples = n_action_samples
+        self.target_action_samples = target_action_samples
+        self.shared_target_noise = shared_target_noise
+        self.clip_critic_actions = clip_critic_actions
         self.kl_epsilon = kl_epsilon
         self.action_penalty_epsilon = action_penalty_epsilon
         self.kl_mean_epsilon = kl_mean_epsilon
         self.kl_std_epsilon = kl_std_epsilon
+        self.kl_per_dim_total = kl_per_dim_total
+        self.init_dual_kl_mean = init_dual_kl_mean
+        self.init_dual_kl_std = init_dual_kl_std
+        self.init_temperature = init_temperature
         self.dual_lr = dual_lr
+        self.max_grad_norm = max_grad_norm
         self.influence_tau = influence_tau
         self.influence_iters = influence_iters
         self.safety = safety
@@ -244,6 +286,7 @@ class MPAC(OffPolicyAlgorithm):
         self.use_vector_reward = use_vector_reward
         self.robust = robust
         self.lagrangian_lr = lagrangian_lr
+        self.q_bound_tolerance = q_bound_tolerance
         self.cuda_graph = cuda_graph
         self._captured_update: CapturedStep | None = None
         self.ep_cost_buffer: deque | None = None
@@ -272,12 +315,20 @@ class MPAC(OffPolicyAlgorithm):
         positive_int("n_critics", self.n_critics)
         positive_int("n_perturbations", self.n_perturbations)
         positive_int("n_action_samples", self.n_action_samples)
+        positive_int("target_action_samples", self.target_action_samples)
         positive_int("influence_iters", self.influence_iters)
         positive_int("cost_horizon", self.cost_horizon)
         for name in ("kl_epsilon", "action_penalty_epsilon", "kl_mean_epsilon", "kl_std_epsilon"):
             positive(name, getattr(self, name))
         for name in ("dual_lr", "influence_tau", "lagrangian_lr"):
             positive(name, getattr(self, name))
+        for name in ("init_dual_kl_mean", "init_dual_kl_std", "init_temperature"):
+            positive(name, getattr(self, name))
+        if self.max_grad_norm is not None:
+            positive("max_grad_norm", self.max_grad_norm)
+        for name in ("shared_target_noise", "clip_critic_actions", "kl_per_dim_total"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
         positive("cost_limit", self.cost_limit, allow_zero=True)
         if not isinstance(self.perturbation_epsilon, th.Tensor):
             positive("perturbation_epsilon", self.perturbation_epsilon, allow_zero=True)
@@ -372,11 +423,15 @@ class MPAC(OffPolicyAlgorithm):
 
         device, action_dim = self.device, int(np.prod(self.action_space.shape))
         # E-step temperatures (solved in closed form every update, warm-started) as device tensors
-        self.temperature = th.ones((), device=device)
-        self.temperature_penalty = th.ones((), device=device)
-        # M-step KL duals per action dimension, in softplus space (init as in Acme's MPO)
-        self.raw_dual_kl_mean = th.full((action_dim,), inverse_softplus(1.0), device=device)
-        self.raw_dual_kl_std = th.full((action_dim,), inverse_softplus(10.0), device=device)
+        self.temperature = th.full((), float(self.init_temperature), device=device)
+        self.temperature_penalty = th.full((), float(self.init_temperature), device=device)
+        # M-step KL duals per action dimension, in softplus space
+        raw_mean, raw_std = inverse_softplus(self.init_dual_kl_mean), inverse_softplus(self.init_dual_kl_std)
+        self.raw_dual_kl_mean = th.full((action_dim,), raw_mean, device=device)
+        self.raw_dual_kl_std = th.full((action_dim,), raw_std, device=device)
+        # The M-step bounds per action dimension (kl_per_dim_total: their sum over dimensions is bounded)
+        divisor = action_dim if self.kl_per_dim_total else 1
+        self._kl_bounds = (self.kl_mean_epsilon / divisor, self.kl_std_epsilon / divisor)
         self.raw_dual_kl_mean.requires_grad_(True)
         self.raw_dual_kl_std.requires_grad_(True)
         self.dual_optimizer = th.optim.Adam([self.raw_dual_kl_mean, self.raw_dual_kl_std], lr=self.dual_lr)
@@ -396,8 +451,29 @@ class MPAC(OffPolicyAlgorithm):
             weights = self.fixed_weights if self.fixed_weights is not None else [1.0] * m
             self._fixed_phi = fixed_weights(weights, m, device=device)
         self.cost_budget = discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
+        self._target_bounds = th.tensor(self._value_bounds(), device=device)
         self._stat_names = self._make_stat_names()
         self._configure_capture()
+
+    def _value_bounds(self) -> tuple[list[float], list[float]]:
+        """Per head, the interval its TD targets may span (``q_bound_tolerance``); see ``common.guard``."""
+        assert self.component_names is not None
+        m = len(self.component_names)
+        ranges: list[tuple[float, float] | None] = [None] * (m + 1)
+        self._bound_sources = dict.fromkeys([*self.component_names, "cost"], "")
+        if self.env is not None:
+            if self.use_vector_reward:
+                vector_range = self._env_attr("vector_reward_range")
+                if vector_range is not None and len(vector_range) == m:
+                    ranges[:m] = [tuple(pair) for pair in vector_range]
+                    self._bound_sources.update(dict.fromkeys(self.component_names, "vector_reward_range"))
+            elif m == 1 and self._env_attr("reward_range") is not None:
+                ranges[0] = tuple(self._env_attr("reward_range"))
+                self._bound_sources[self.component_names[0]] = "reward_range"
+            if self._env_attr("cost_range") is not None:
+                ranges[m] = tuple(self._env_attr("cost_range"))
+                self._bound_sources["cost"] = "cost_range"
+        return target_bounds(ranges, self.gamma, self.q_bound_tolerance)
 
     def _auto_fused_kernels(self) -> None:
         """
@@ -462,6 +538,7 @@ class MPAC(OffPolicyAlgorithm):
         elif self.safety == "lagrangian":
             names.append("lagrange_multiplier")
         names += [f"phi_{name}" for name in self.component_names]
+        names += [f"q_{name}_mean" for name in [*self.component_names, "cost"]]
         return names
 
     def _twin_reduce(self, q: th.Tensor) -> th.Tensor:
@@ -471,7 +548,8 @@ class MPAC(OffPolicyAlgorithm):
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
-        total = None
+        total, guards = None, []
+        n_stats = len(self._stat_names)
         for _ in range(gradient_steps):
             with record_function("mpac/sample"):
                 data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
@@ -480,22 +558,55 @@ class MPAC(OffPolicyAlgorithm):
                 stats = self._captured_update(*self._as_tensors(data), *noise)
             else:
                 stats = self._update(data, noise)
-            total = stats if total is None else total + stats
+            total = stats[:n_stats] if total is None else total + stats[:n_stats]
+            guards.append(stats)
+        if total is None:
+            return
+        # The only host synchronisation of train(): one copy of the statistics and the guard's verdict
+        verdict = divergence_verdict(th.stack(guards), n_stats, self._target_bounds)
+        values = th.cat([total / gradient_steps, verdict]).tolist()
+        bad_update = int(values[n_stats])
+        if bad_update >= 0:
+            self._n_updates += bad_update
+            raise self._divergence_error(bad_update, values[n_stats + 1 :])
         self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/cost_budget", self.cost_budget)
-        if total is not None:
-            # The only host synchronisation of train(): one copy of all the statistics
-            for name, value in zip(self._stat_names, (total / gradient_steps).tolist(), strict=True):
-                self.logger.record(f"train/{name}", value)
+        for name, value in zip(self._stat_names, values[:n_stats], strict=True):
+            self.logger.record(f"train/{name}", value)
+
+    def _divergence_error(self, bad_update: int, row: list[float]) -> DivergenceError:
+        """The error of the divergence guard for update ``bad_update`` of the block (its stats ``row``)."""
+        assert self.component_names is not None
+        heads = [*self.component_names, "cost"]
+        n_heads = len(heads)
+        low, high = self._target_bounds.tolist()
+        number = self._n_updates + 1
+        stats = dict(zip(self._stat_names, row, strict=False))
+        for name, value in stats.items():
+            if not np.isfinite(value):
+                return DivergenceError(f"update {number}: train/{name} is {value}; training stopped")
+        t_min, t_max = row[-2 * n_heads : -n_heads], row[-n_heads:]
+        for head, lo, hi, v_min, v_max in zip(heads, low, high, t_min, t_max, strict=True):
+            if not (lo <= v_min and v_max <= hi):
+                value = v_min if v_min < lo else v_max
+                return DivergenceError(
+                    f"update {number}: a TD target of the {head!r} head is {value:.6g}, outside "
+                    f"[{lo:.6g}, {hi:.6g}], what its rewards allow (the env's {self._bound_sources[head]} "
+                    f"over 1 - gamma = {1 - self.gamma:g}, widened by q_bound_tolerance="
+                    f"{self.q_bound_tolerance}): the critic diverges; training stopped (nothing was saved). "
+                    "q_bound_tolerance=None switches this range check off"
+                )
+        return DivergenceError(f"update {number}: non-finite statistics; training stopped")
 
     def _draw_noise(self, batch: int) -> UpdateNoise:
         """The random numbers of one update on ``batch`` transitions (see :class:`UpdateNoise`)."""
         n = self.n_perturbations if self.robust else 0
         obs_dim, action_dim, device = self.critic.obs_dim, self.actor.action_dim, self.device
+        copies = 1 if self.shared_target_noise else max(n, 1)
         return UpdateNoise(
             perturbation=th.rand((n, batch, obs_dim), device=device),
-            target_action=th.randn((max(n, 1) * batch, action_dim), device=device),
+            target_action=th.randn((self.target_action_samples, copies * batch, action_dim), device=device),
             e_step=th.randn((self.n_action_samples, batch, action_dim), device=device),
         )
 
@@ -523,13 +634,16 @@ class MPAC(OffPolicyAlgorithm):
         with record_function("mpac/sample"):
             obs = self.policy.obs_features(data.observations)
             next_obs = self.policy.obs_features(data.next_observations)
-        critic_losses = self._critic_step(obs, data, next_obs, noise)
+        critic_losses, q_means, target_range = self._critic_step(obs, data, next_obs, noise)
         with record_function("mpac/influence"):
             phi = self._component_weights(obs)
         policy_stats = self._policy_step(obs, phi, noise.e_step)
         with record_function("mpac/ema"):
             self._polyak_update()
-        return th.cat([critic_losses.sum().view(1), critic_losses.detach(), policy_stats, phi.mean(dim=1)])
+        # The statistics averaged over a block (named by _stat_names), then the guard's (target_range)
+        return th.cat(
+            [critic_losses.sum().view(1), critic_losses, policy_stats, phi.mean(dim=1), q_means, target_range]
+        )
 
     def _polyak_update(self) -> None:
         """
@@ -543,32 +657,58 @@ class MPAC(OffPolicyAlgorithm):
             th._foreach_mul_(targets, 1.0 - self.tau)
             th._foreach_add_(targets, online, alpha=self.tau)
 
-    def _critic_step(
+    def _critic_actions(self, actions: th.Tensor) -> th.Tensor:
+        """Actions as the critics see them: clipped to the normalized bounds with ``clip_critic_actions``."""
+        return actions.clamp(-1.0, 1.0) if self.clip_critic_actions else actions
+
+    def _td_targets(
         self, obs: th.Tensor, data: MultiObjectiveReplayBufferSamples, next_obs: th.Tensor, noise: UpdateNoise
     ) -> th.Tensor:
-        """Risk-aware TD targets (Eq. 7, 8, 29) for all heads and one critic step; per-head losses (H,)."""
-        batch = obs.shape[0]
+        """
+        Risk-aware TD targets of all heads (Eq. 7, 8, 29), ``(H, B)``: for each of the n perturbed next
+        states (the real one when not robust) the target critic's values, twin-reduced and averaged
+        over K target-actor actions (E_{a' ~ pi}[Q(s', a')]), then the head's risk measure over the n.
+        """
+        batch, k = obs.shape[0], self.target_action_samples
+        if self.robust:
+            n, eps, uniform = self.n_perturbations, self.perturbation_epsilon, noise.perturbation
+            next_states = perturb_next_states(obs, next_obs, n, eps, uniform=uniform)  # (n, B, d)
+        else:
+            next_states = next_obs.unsqueeze(0)
+        n_samples = next_states.shape[0]
+        flat = next_states.reshape(n_samples * batch, -1)
+        action_noise = noise.target_action  # (K, n * B, A), or (K, B, A) shared by the n copies
+        if action_noise.shape[1] != n_samples * batch:
+            action_noise = action_noise.unsqueeze(1).expand(k, n_samples, batch, -1)
+            action_noise = action_noise.reshape(k, n_samples * batch, -1)
+        next_actions = self._critic_actions(self.actor_target.sample(flat, k, noise=action_noise))
+        # K action batches per state: row k * (n * B) + j goes with next state j
+        q_next = self.critic_target.heads(flat, next_actions.reshape(k * n_samples * batch, -1))
+        q_next = self._twin_reduce(q_next).view(-1, k, n_samples, batch).mean(dim=1)  # (H, n, B)
+        rho = risk_aggregate(q_next, self._risk_weights, self._higher_is_worse)  # (H, B)
+        rewards = th.cat([data.vector_rewards, data.costs], dim=1).T  # (H, B)
+        return rewards + self.gamma * (1.0 - data.dones.T) * rho
+
+    def _critic_step(
+        self, obs: th.Tensor, data: MultiObjectiveReplayBufferSamples, next_obs: th.Tensor, noise: UpdateNoise
+    ) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        """
+        TD targets (:meth:`_td_targets`) for all heads and one critic step: the per-head losses (H,), the
+        per-head mean Q over the batch (H,), and the targets' per-head minima and maxima (2H,).
+        """
         with th.no_grad(), record_function("mpac/targets"):
-            if self.robust:
-                n, eps, uniform = self.n_perturbations, self.perturbation_epsilon, noise.perturbation
-                next_states = perturb_next_states(obs, next_obs, n, eps, uniform=uniform)  # (n, B, d)
-            else:
-                next_states = next_obs.unsqueeze(0)
-            n_samples = next_states.shape[0]
-            flat = next_states.reshape(n_samples * batch, -1)
-            next_actions = self.actor_target.sample(flat, noise=noise.target_action)
-            q_next = self.critic_target.heads(flat, next_actions)  # (H, n_critics, n * B)
-            q_next = self._twin_reduce(q_next).view(-1, n_samples, batch)  # (H, n, B)
-            rho = risk_aggregate(q_next, self._risk_weights, self._higher_is_worse)  # (H, B)
-            rewards = th.cat([data.vector_rewards, data.costs], dim=1).T  # (H, B)
-            targets = rewards + self.gamma * (1.0 - data.dones.T) * rho
+            targets = self._td_targets(obs, data, next_obs, noise)
         with record_function("mpac/critic_step"):
             q = self.critic.heads(obs, data.actions)  # (H, n_critics, B)
             head_losses = 0.5 * (q - targets.unsqueeze(1)).pow(2).mean(dim=2).sum(dim=1)
+            q_means = q.detach().mean(dim=(1, 2))
             self.critic.optimizer.zero_grad(set_to_none=True)
             head_losses.sum().backward()
+            if self.max_grad_norm is not None:
+                th.nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm, foreach=True)
             self.critic.optimizer.step()
-        return head_losses.detach()
+        target_range = th.cat([targets.amin(dim=1), targets.amax(dim=1)])
+        return head_losses.detach(), q_means, target_range
 
     def _component_weights(self, obs: th.Tensor) -> th.Tensor:
         """phi(s) of shape (m, B): influence weights (Eq. 9-10) or the fixed weights."""
@@ -579,7 +719,7 @@ class MPAC(OffPolicyAlgorithm):
             return th.ones(1, batch, device=obs.device)
         n_c = self.n_critics
         with th.no_grad():
-            mean = self.actor(obs)[0]
+            mean = self._critic_actions(self.actor(obs)[0])
 
         def reward_heads(states: th.Tensor, actions: th.Tensor) -> th.Tensor:
             # actions (m, B, A): head i (both twins) reads only actions[i]
@@ -596,7 +736,7 @@ class MPAC(OffPolicyAlgorithm):
         with th.no_grad(), record_function("mpac/e_step"):
             mean_t, std_t = self.actor_target(obs)
             actions = mean_t + std_t * e_step_noise  # (N, B, A)
-            q = self.critic_target.heads(obs, actions.reshape(n_actions * batch, -1))
+            q = self.critic_target.heads(obs, self._critic_actions(actions).reshape(n_actions * batch, -1))
             q = self._twin_reduce(q).view(-1, n_actions, batch)  # (H, N, B)
             q_reward, q_cost = composite_q(q[:-1], phi), q[-1]  # Eq. 11; (N, B) each
         with th.no_grad(), record_function("mpac/safety"):
@@ -634,12 +774,15 @@ class MPAC(OffPolicyAlgorithm):
             kl_mean, kl_std = decoupled_kl(mean_t, std_t, mean, std)  # (B, A), per-dimension constraints
             actor_loss = nll + kl_penalty(self.raw_dual_kl_mean, kl_mean)
             actor_loss = actor_loss + kl_penalty(self.raw_dual_kl_std, kl_std)
-            dual_loss = kl_dual_loss(self.raw_dual_kl_mean, kl_mean, self.kl_mean_epsilon) + kl_dual_loss(
-                self.raw_dual_kl_std, kl_std, self.kl_std_epsilon
+            bound_mean, bound_std = self._kl_bounds
+            dual_loss = kl_dual_loss(self.raw_dual_kl_mean, kl_mean, bound_mean) + kl_dual_loss(
+                self.raw_dual_kl_std, kl_std, bound_std
             )
             self.actor.optimizer.zero_grad(set_to_none=True)
             self.dual_optimizer.zero_grad(set_to_none=True)
             (actor_loss + dual_loss).backward()
+            if self.max_grad_norm is not None:
+                th.nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm, foreach=True)
             self.actor.optimizer.step()
             self.dual_optimizer.step()
             if self.safety == "lagrangian":
@@ -723,6 +866,9 @@ class MPAC(OffPolicyAlgorithm):
             "_higher_is_worse",
             "_fixed_phi",
             "_stat_names",
+            "_target_bounds",
+            "_bound_sources",
+            "_kl_bounds",
             "_captured_update",
         ]
 
