@@ -93,11 +93,13 @@ def MinusCost(env):  # noqa: N802  (a wrapper class made on first use: gymnasium
 def evaluate(model, env, n_episodes: int) -> tuple[float, float]:
     """Mean return and mean episode cost of the deterministic policy (seeds 10_000, 10_001, ...)."""
     returns, costs = [], []
+    normalizer = model.get_vec_normalize_env()
     for episode in range(n_episodes):
         obs, _ = env.reset(seed=10_000 + episode)
         done, total, cost = False, 0.0, 0.0
         while not done:
-            action, _ = model.predict(obs, deterministic=True)
+            model_obs = obs if normalizer is None else normalizer.normalize_obs(obs)
+            action, _ = model.predict(model_obs, deterministic=True)
             obs, reward, terminated, truncated, info = env.step(action)
             total += float(reward)
             cost += float(info.get("cost", 0.0))
@@ -107,7 +109,7 @@ def evaluate(model, env, n_episodes: int) -> tuple[float, float]:
     return float(np.mean(returns)), float(np.mean(costs))
 
 
-def build(method: str, task: Task, seed: int, overrides: dict[str, Any]):
+def build(method: str, task: Task, seed: int, overrides: dict[str, Any], normalize: bool = False):
     from stable_baselines3 import SAC
 
     from sb3_mpac import CRPO, MPAC, MPO
@@ -115,18 +117,26 @@ def build(method: str, task: Task, seed: int, overrides: dict[str, Any]):
     # (a deep copy: SB3 writes into policy_kwargs)
     kwargs = copy.deepcopy({**COMMON, **task.settings, **METHOD_ARGS.get(method, {}), "seed": seed})
     env = make_env(task)
+    if normalize:  # SB3's observation normalization (running mean and std), for every method alike
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+        env = VecNormalize(
+            DummyVecEnv([lambda: env]), norm_obs=True, norm_reward=False, gamma=task.settings["gamma"]
+        )
     if method == "sac":
         return SAC("MlpPolicy", env, **kwargs)
     classes = {"mpo": MPO, "crpo": CRPO, "mpac": MPAC}
     return classes[method]("MlpPolicy", env, **kwargs, **overrides)
 
 
-def run_job(task_name: str, method: str, seed: int, overrides: dict[str, Any], path: str) -> str:
+def run_job(
+    task_name: str, method: str, seed: int, overrides: dict[str, Any], normalize: bool, path: str
+) -> str:
     import torch as th
 
     th.set_num_threads(1)
     task = TASKS[task_name]
-    model = build(method, task, seed, overrides)
+    model = build(method, task, seed, overrides, normalize)
     watch = {"cost_estimate_max": float("-inf")}
     if method != "sac":  # the largest cost estimate of any training block
         train = model.train
@@ -153,6 +163,7 @@ def run_job(task_name: str, method: str, seed: int, overrides: dict[str, Any], p
         method=method,
         seed=seed,
         overrides=overrides,
+        normalize=normalize,
         curve=curve,
         error=error,
         cost_estimate_max=None if method == "sac" else watch["cost_estimate_max"],
@@ -351,6 +362,9 @@ def main() -> None:
         metavar="KEY=VALUE",
         help="extra arguments of the package's methods (not SAC), e.g. n_critics=1",
     )
+    parser.add_argument(
+        "--normalize", action="store_true", help="observations through SB3's VecNormalize, for every method"
+    )
     args = parser.parse_args()
     task_names = args.tasks.split(",")
     unknown = sorted(set(task_names) - set(TASKS))
@@ -368,7 +382,8 @@ def main() -> None:
             for seed in map(int, args.seeds.split(",")):
                 path = out / task_name / f"{method}_seed{seed}.json"
                 if not path.exists():
-                    jobs.append((task_name, method, seed, {} if method == "sac" else overrides, str(path)))
+                    settings = {} if method == "sac" else overrides
+                    jobs.append((task_name, method, seed, settings, args.normalize, str(path)))
     print(f"{len(jobs)} jobs to run ({args.jobs} at a time); results in {out}/", flush=True)
     start = time.time()
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:

@@ -38,6 +38,7 @@ from sb3_mpac.common.safety import (
     safe_objective,
 )
 from sb3_mpac.common.uncertainty import check_epsilon, perturb_next_states
+from sb3_mpac.common.value_scale import ValueScale, discounted_returns
 from sb3_mpac.mpac.policies import EnsembleCritic, GaussianActor, MlpPolicy, MPACPolicy
 
 SelfMPAC = TypeVar("SelfMPAC", bound="MPAC")
@@ -95,6 +96,8 @@ class MPAC(OffPolicyAlgorithm):
     :param learning_starts: How many environment steps to collect before learning starts
     :param batch_size: Minibatch size of each gradient update
     :param tau: Soft update coefficient of the target critic and target actor (EMA)
+    :param target_update_interval: Update the target networks every this many updates (with ``tau``;
+        ``tau=1.0, target_update_interval=100`` is Acme's periodic copy); 1 (the paper): every update
     :param gamma: Discount factor
     :param train_freq: Update the model every ``train_freq`` steps (Table 2: env batch of 3000)
     :param gradient_steps: Gradient steps per rollout; -1 means as many as env steps collected
@@ -147,6 +150,10 @@ class MPAC(OffPolicyAlgorithm):
     :param robust: Risk-aware targets over perturbed next states; ``False`` gives the plain TD target
         with the real next state (MPO, CRPO, VD-Safe)
     :param lagrangian_lr: Adam learning rate of the Lagrange multiplier (``safety="lagrangian"``)
+    :param normalize_values: Each critic head fits its values divided by the running std of its
+        discounted returns (``sb3_mpac.common.value_scale``; the RAMU reference scales its critics so),
+        the final layer rescaled so that Q-values do not jump when the scale changes. The paper is
+        silent; ``False`` fits raw values
     :param q_bound_tolerance: Divergence guard (``sb3_mpac.common.guard``): training stops with a
         ``DivergenceError`` naming the update, the head and the value when a loss is non-finite or a TD
         target leaves the interval its rewards allow, widened by this fraction of its width. The per-step
@@ -220,6 +227,8 @@ class MPAC(OffPolicyAlgorithm):
         use_vector_reward: bool = True,
         robust: bool = True,
         lagrangian_lr: float = 1e-3,
+        target_update_interval: int = 1,
+        normalize_values: bool = False,
         q_bound_tolerance: float | None = 0.1,
         cuda_graph: bool = False,
         replay_buffer_kwargs: dict[str, Any] | None = None,
@@ -287,8 +296,14 @@ class MPAC(OffPolicyAlgorithm):
         self.robust = robust
         self.lagrangian_lr = lagrangian_lr
         self.q_bound_tolerance = q_bound_tolerance
+        self.normalize_values = normalize_values
+        # Running statistics of the returns (normalize_values); saved, and kept when a model is loaded
+        self._value_scale: ValueScale | None = None
+        self._value_scale_pos = 0
+        self.target_update_interval = target_update_interval
         self.cuda_graph = cuda_graph
         self._captured_update: CapturedStep | None = None
+        self._updates_since_target = 0
         self.ep_cost_buffer: deque | None = None
         self._ep_cost_running: np.ndarray | None = None
         # Resolved at construction when an env is given; restored from the zip on load
@@ -316,6 +331,7 @@ class MPAC(OffPolicyAlgorithm):
         positive_int("n_perturbations", self.n_perturbations)
         positive_int("n_action_samples", self.n_action_samples)
         positive_int("target_action_samples", self.target_action_samples)
+        positive_int("target_update_interval", self.target_update_interval)
         positive_int("influence_iters", self.influence_iters)
         positive_int("cost_horizon", self.cost_horizon)
         for name in ("kl_epsilon", "action_penalty_epsilon", "kl_mean_epsilon", "kl_std_epsilon"):
@@ -326,7 +342,7 @@ class MPAC(OffPolicyAlgorithm):
             positive(name, getattr(self, name))
         if self.max_grad_norm is not None:
             positive("max_grad_norm", self.max_grad_norm)
-        for name in ("shared_target_noise", "clip_critic_actions", "kl_per_dim_total"):
+        for name in ("shared_target_noise", "clip_critic_actions", "kl_per_dim_total", "normalize_values"):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
         positive("cost_limit", self.cost_limit, allow_zero=True)
@@ -452,6 +468,9 @@ class MPAC(OffPolicyAlgorithm):
             self._fixed_phi = fixed_weights(weights, m, device=device)
         self.cost_budget = discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
         self._target_bounds = th.tensor(self._value_bounds(), device=device)
+        if self.normalize_values and self._value_scale is None:
+            self._value_scale = ValueScale(m + 1)
+        self._value_scale_pos = 0
         self._stat_names = self._make_stat_names()
         self._configure_capture()
 
@@ -548,6 +567,7 @@ class MPAC(OffPolicyAlgorithm):
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
+        self._refresh_value_scale()
         total, guards = None, []
         n_stats = len(self._stat_names)
         for _ in range(gradient_steps):
@@ -560,6 +580,11 @@ class MPAC(OffPolicyAlgorithm):
                 stats = self._update(data, noise)
             total = stats[:n_stats] if total is None else total + stats[:n_stats]
             guards.append(stats)
+            self._updates_since_target += 1
+            interval = self.target_update_interval
+            if interval > 1 and self._updates_since_target % interval == 0:
+                with record_function("mpac/ema"):
+                    self._polyak_update()
         if total is None:
             return
         # The only host synchronisation of train(): one copy of the statistics and the guard's verdict
@@ -574,6 +599,27 @@ class MPAC(OffPolicyAlgorithm):
         self.logger.record("train/cost_budget", self.cost_budget)
         for name, value in zip(self._stat_names, values[:n_stats], strict=True):
             self.logger.record(f"train/{name}", value)
+
+    def _refresh_value_scale(self) -> None:
+        """Add the transitions collected since the last call to the return statistics; rescale the critics."""
+        buffer = self.replay_buffer
+        if self._value_scale is None or not isinstance(buffer, MultiObjectiveReplayBuffer):
+            return
+        start, end = self._value_scale_pos, buffer.pos
+        self._value_scale_pos = end
+        if end >= start:
+            rows = np.arange(start, end)
+        else:  # the buffer wrapped around
+            rows = np.concatenate([np.arange(start, buffer.buffer_size), np.arange(0, end)])
+        if rows.size == 0:
+            return
+        rewards = np.concatenate([buffer.vector_rewards[rows], buffer.costs[rows][..., None]], axis=2)
+        returns = discounted_returns(rewards, buffer.dones[rows] > 0, self.gamma)  # (T, n_envs, H)
+        self._value_scale.update(returns.reshape(-1, rewards.shape[2]))
+        scale = np.repeat(self._value_scale.scale, self.n_critics)  # per ensemble member
+        new = th.as_tensor(scale, dtype=self.critic.output_scale.dtype, device=self.device)
+        for critic in (self.critic, self.critic_target):
+            critic.rescale_outputs(new)
 
     def _divergence_error(self, bad_update: int, row: list[float]) -> DivergenceError:
         """The error of the divergence guard for update ``bad_update`` of the block (its stats ``row``)."""
@@ -638,8 +684,9 @@ class MPAC(OffPolicyAlgorithm):
         with record_function("mpac/influence"):
             phi = self._component_weights(obs)
         policy_stats = self._policy_step(obs, phi, noise.e_step)
-        with record_function("mpac/ema"):
-            self._polyak_update()
+        if self.target_update_interval == 1:  # (else train() updates the targets between updates)
+            with record_function("mpac/ema"):
+                self._polyak_update()
         # The statistics averaged over a block (named by _stat_names), then the guard's (target_range)
         return th.cat(
             [critic_losses.sum().view(1), critic_losses, policy_stats, phi.mean(dim=1), q_means, target_range]
@@ -700,7 +747,9 @@ class MPAC(OffPolicyAlgorithm):
             targets = self._td_targets(obs, data, next_obs, noise)
         with record_function("mpac/critic_step"):
             q = self.critic.heads(obs, data.actions)  # (H, n_critics, B)
-            head_losses = 0.5 * (q - targets.unsqueeze(1)).pow(2).mean(dim=2).sum(dim=1)
+            # In the heads' own units (normalize_values; the scales are 1 otherwise)
+            scale = self.critic.output_scale.view(q.shape[0], q.shape[1], 1)
+            head_losses = 0.5 * ((q - targets.unsqueeze(1)) / scale).pow(2).mean(dim=2).sum(dim=1)
             q_means = q.detach().mean(dim=(1, 2))
             self.critic.optimizer.zero_grad(set_to_none=True)
             head_losses.sum().backward()
@@ -869,6 +918,7 @@ class MPAC(OffPolicyAlgorithm):
             "_target_bounds",
             "_bound_sources",
             "_kl_bounds",
+            "_value_scale_pos",
             "_captured_update",
         ]
 

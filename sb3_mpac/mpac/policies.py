@@ -227,6 +227,8 @@ class EnsembleCritic(nn.Module):
         self.out = EnsembleLinear(self.n_members, net_arch[-1], 1)
         nn.init.uniform_(self.out.weight, -FINAL_INIT, FINAL_INIT)
         nn.init.zeros_(self.out.bias)
+        # Q = network output * output_scale per member (MPAC's normalize_values sets it; 1 by default)
+        self.register_buffer("output_scale", th.ones(self.n_members))
         # Scratch buffers of the eager no-grad path, reused across chunks and calls (see _scratch)
         self._workspace: dict[int, th.Tensor] = {}
         self._no_grad_forward = self._forward_workspace
@@ -249,6 +251,11 @@ class EnsembleCritic(nn.Module):
         """
         eager = self._forward_workspace
         self._no_grad_forward = th.compile(self._forward, dynamic=False) if enable else eager
+
+    def _load_from_state_dict(self, state_dict: dict[str, Any], prefix: str, *args: Any, **kw: Any) -> None:
+        # Models saved before output_scale existed: their critics had scale 1
+        state_dict.setdefault(prefix + "output_scale", th.ones_like(self.output_scale))
+        super()._load_from_state_dict(state_dict, prefix, *args, **kw)
 
     def __getstate__(self) -> dict[str, Any]:
         # A compiled function cannot be pickled or deep-copied: copies evaluate eagerly.
@@ -315,7 +322,7 @@ class EnsembleCritic(nn.Module):
                 h = cpu_kernels.BiasELU.apply(th.bmm(h, layer.weight[:n]), layer.bias[:n])
             else:
                 h = F.elu(layer(h, n))
-        return self.out(h, n).squeeze(-1)
+        return self.out(h, n).squeeze(-1) * self.output_scale[:n, None]
 
     def _scratch(self, slot: int, shape: tuple[int, ...], like: th.Tensor) -> th.Tensor:
         """
@@ -370,7 +377,18 @@ class EnsembleCritic(nn.Module):
             tmp = self._scratch(4, h.shape, h)
             # ELU in place (elu_): max(x, exp(min(x, 0)) - 1)
             th.maximum(h, th.clamp(h, max=0.0, out=tmp).exp_().sub_(1.0), out=h)
-        return self.out(h, n).squeeze(-1)
+        return self.out(h, n).squeeze(-1).mul_(self.output_scale[:n, None])
+
+    def rescale_outputs(self, scale: th.Tensor) -> None:
+        """
+        Set ``output_scale`` (E,) and divide the final layer by the change, so that the Q-values stay
+        exactly what they were (the network then represents them in the new units).
+        """
+        with th.no_grad():
+            ratio = self.output_scale / scale
+            self.out.weight.mul_(ratio.view(-1, 1, 1))
+            self.out.bias.mul_(ratio.view(-1, 1, 1))
+            self.output_scale.copy_(scale)
 
     def heads(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """Q-values of all members as ``(H, n_critics, rows)``."""

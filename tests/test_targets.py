@@ -1,0 +1,153 @@
+"""TD targets: the risk is over the perturbed models of E_{a'~pi}[Q(s', a')], not over action noise;
+critic inputs clipped to the action box; the divergence guard stops training on garbage."""
+
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.logger import configure
+
+from sb3_mpac import MPO, DivergenceError
+from sb3_mpac.common.guard import divergence_verdict, target_bounds
+from sb3_mpac.envs.toy import SafePointMassEnv
+from sb3_mpac.mpac import MPAC
+
+TINY = dict(
+    learning_starts=50,
+    train_freq=25,
+    batch_size=64,
+    buffer_size=2_000,
+    n_action_samples=4,
+    policy_kwargs=dict(net_arch=[16, 16], fused_kernels=False),
+    seed=0,
+)
+
+
+def noisy_model(**kwargs) -> MPAC:
+    """A filled buffer and critics/actor whose outputs vary across actions (randomized parameters)."""
+    model = MPAC("MlpPolicy", SafePointMassEnv(), **{**TINY, **kwargs})
+    model.learn(60)
+    generator = th.Generator().manual_seed(0)
+    with th.no_grad():
+        for net in (model.critic_target, model.actor_target):
+            for p in net.parameters():
+                p.copy_(th.randn(p.shape, generator=generator) * 0.7)
+    return model
+
+
+def targets_of(model: MPAC, batch: int = 64, seed: int = 0) -> th.Tensor:
+    """The TD targets ``(H, B)`` of one sample; the same ``seed``, the same sample and noise."""
+    np.random.seed(seed)  # noqa: NPY002 (the replay buffer samples with SB3's global numpy RNG)
+    th.manual_seed(seed)
+    data = model.replay_buffer.sample(batch)
+    obs = model.policy.obs_features(data.observations)
+    next_obs = model.policy.obs_features(data.next_observations)
+    with th.no_grad():
+        return model._td_targets(obs, data, next_obs, model._draw_noise(batch))
+
+
+@pytest.mark.parametrize("risk", ["cvar_0.1", "wang_0.75", "cvar_0.5"])
+def test_without_perturbations_every_risk_measure_is_the_expectation(risk):
+    # epsilon = 0: the n perturbed next states are the real one, so the risk measure over the models
+    # must give the expectation target. With the same action noise across the n copies it is exact.
+    kwargs = dict(perturbation_epsilon=0.0, n_perturbations=5, target_action_samples=3)
+    risky = noisy_model(reward_risks=risk, cost_risk=risk, shared_target_noise=True, **kwargs)
+    plain = noisy_model(
+        reward_risks="expectation", cost_risk="expectation", shared_target_noise=True, **kwargs
+    )
+    a, b = targets_of(risky, seed=7), targets_of(plain, seed=7)
+    th.testing.assert_close(a, b, rtol=1e-5, atol=1e-5)
+
+
+def test_independent_action_noise_bias_shrinks_with_more_action_samples():
+    # Independent noise per copy: the risk measure also sees the a'-noise. With one action sample (the
+    # old behaviour) cvar_0.1 on the cost takes the max over action noise, a clear positive bias; the
+    # average over K samples before the risk measure shrinks it towards the Monte-Carlo error.
+    def bias(k: int) -> float:
+        kwargs = dict(perturbation_epsilon=0.0, n_perturbations=5, target_action_samples=k)
+        risky = noisy_model(cost_risk="cvar_0.1", **kwargs)
+        plain = noisy_model(cost_risk="expectation", **kwargs)
+        a, b = targets_of(risky, 256, seed=3)[-1], targets_of(plain, 256, seed=3)[-1]
+        return float((a - b).mean())
+
+    one, many = bias(1), bias(32)
+    assert one > 0.05  # the max of 5 noisy samples is above their mean
+    assert 0 <= many < 0.3 * one
+
+
+def test_critic_actions_are_clipped_to_the_box():
+    model = noisy_model(clip_critic_actions=True, robust=False)
+    seen = []
+    heads = model.critic_target.heads
+
+    def recording(obs, actions):
+        seen.append(actions.detach().clone())
+        return heads(obs, actions)
+
+    model.critic_target.heads = recording
+    with th.no_grad():  # target actor with a large std: unclipped samples would leave [-1, 1]
+        model.actor_target.head.bias[model.actor.action_dim :] = 5.0
+    model.train(1, 32)
+    assert seen and all(a.abs().max() <= 1.0 for a in seen)
+    unclipped = noisy_model(clip_critic_actions=False, robust=False)
+    seen.clear()
+    unclipped.critic_target.heads = recording
+    with th.no_grad():
+        unclipped.actor_target.head.bias[unclipped.actor.action_dim :] = 5.0
+    unclipped.train(1, 32)
+    assert any(a.abs().max() > 1.0 for a in seen)
+
+
+def test_target_bounds_and_verdict():
+    lows, highs = target_bounds([(0.0, 1.0), (-2.0, -1.0), None], gamma=0.9, tolerance=0.1)
+    assert lows[:2] == pytest.approx([-1.0, -22.0]) and highs[:2] == pytest.approx([11.0, 2.0])
+    assert lows[2] == -np.inf and highs[2] == np.inf
+    assert target_bounds([(0.0, 1.0)], gamma=0.9, tolerance=None) == ([-np.inf], [np.inf])
+    with pytest.raises(ValueError, match="q_bound_tolerance"):
+        target_bounds([(0.0, 1.0)], 0.9, -1.0)
+    with pytest.raises(ValueError, match="low <= high"):
+        target_bounds([(1.0, 0.0)], 0.9, 0.1)
+    bounds = th.tensor([[0.0, 0.0], [10.0, 10.0]])
+    ok = th.tensor([[1.0, 0.5, 0.5, 2.0, 3.0]] * 3)  # 1 statistic, then minima (2) and maxima (2)
+    assert divergence_verdict(ok, 1, bounds)[0] == -1
+    bad = ok.clone()
+    bad[2, 4] = 11.0  # the second head's maximum of the third update
+    verdict = divergence_verdict(bad, 1, bounds)
+    assert verdict[0] == 2 and verdict[5] == 11.0
+    nan = ok.clone()
+    nan[1, 0] = float("nan")
+    assert divergence_verdict(nan, 1, bounds)[0] == 1
+
+
+def test_a_diverging_critic_stops_training_with_a_named_error(tmp_path):
+    model = MPAC("MlpPolicy", SafePointMassEnv(), **TINY)
+    model.learn(60)
+    path = tmp_path / "model.zip"
+    model.save(path)
+    saved = path.read_bytes()
+    with th.no_grad():  # the cost head's output far above 1 / (1 - gamma) = 100
+        model.critic_target.out.bias[-model.n_critics :] = 1e4
+    with pytest.raises(
+        DivergenceError, match=r"update 26: a TD target of the 'cost' head is .*outside \[-10, 110\]"
+    ):
+        model.train(5, 32)
+    assert model._n_updates == 25  # the updates before the bad one
+    assert path.read_bytes() == saved  # what was saved stays
+    # The range check can be switched off (only non-finite values stop then)
+    lenient = MPAC("MlpPolicy", SafePointMassEnv(), **{**TINY, "q_bound_tolerance": None})
+    lenient.learn(60)
+    with th.no_grad():
+        lenient.critic_target.out.bias[-lenient.n_critics :] = 1e4
+    lenient.train(2, 32)
+    with th.no_grad():
+        lenient.critic_target.out.bias[-lenient.n_critics :] = float("inf")
+    with pytest.raises(DivergenceError, match="train/critic_loss is (nan|inf)"):
+        lenient.train(2, 32)
+
+
+def test_q_means_are_logged_per_head(tmp_path):
+    model = MPO("MlpPolicy", SafePointMassEnv(), **TINY)
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(100)
+    model.logger.dump(model.num_timesteps)
+    header = (tmp_path / "progress.csv").read_text().splitlines()[0].split(",")
+    assert {"train/q_reward_mean", "train/q_cost_mean"} <= set(header)
