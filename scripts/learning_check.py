@@ -50,7 +50,9 @@ class Task:
 SMALL = dict(learning_starts=1000, train_freq=100, gradient_steps=50)
 LARGE = dict(learning_starts=5000, train_freq=1000, gradient_steps=500)
 TASKS = {
-    "pendulum": Task("Pendulum-v1", 10_000, 2_000, 5, ("sac", "mpo"), dict(SMALL, gamma=0.99)),
+    "pendulum": Task(
+        "Pendulum-v1", 10_000, 2_000, 5, ("sac", "mpo"), dict(SMALL, gradient_steps=100, gamma=0.99)
+    ),
     "pointmass": Task("PointMass-v0", 8_000, 2_000, 5, ("sac", "mpo"), dict(SMALL, gamma=0.9)),
     "cartpole_cost": Task(
         "CartpoleSwingup-RWRL", 30_000, 5_000, 3, ("sac", "mpo"), dict(LARGE, gamma=0.99), True

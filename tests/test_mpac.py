@@ -197,7 +197,7 @@ def test_update_is_a_function_of_its_sample_and_noise():
     data = a.replay_buffer.sample(32)
     noise = a._draw_noise(32)
     assert noise.perturbation.shape == (3, 32, 4) and noise.e_step.shape == (4, 32, 2)
-    assert noise.target_action.shape == (1, 3 * 32, 2)
+    assert noise.target_action.shape == (1, 32, 2)  # shared by the 3 perturbed copies
     th.manual_seed(1)
     stats_a = a._update(data, noise)
     th.manual_seed(2)
@@ -238,17 +238,11 @@ def test_cuda_graph_needs_cuda_and_a_constant_learning_rate(tmp_path):
 
 
 @needs_cpu_toolchain
-def test_fused_cpu_kernels_are_the_default_on_a_cpu_unless_configured(tmp_path, monkeypatch):
+def test_eager_pytorch_is_the_default_and_fused_cpu_kernels_an_option(monkeypatch):
     model = tiny(device="cpu")
-    assert model.critic_target.fused_kernels and model.critic.fused_kernels and model.actor.fused_kernels
-    assert "fused_kernels" not in model.policy_kwargs  # the choice is not saved: decided again on load
-    model.save(tmp_path / "auto")
-    assert MPAC.load(tmp_path / "auto", env=SafePointMassEnv()).critic_target.fused_kernels
-    eager = tiny(device="cpu", policy_kwargs=dict(net_arch=[16, 16], fused_kernels=False))
-    assert not eager.critic_target.fused_kernels and not eager.actor.fused_kernels
-    compiled = tiny(device="cpu", policy_kwargs=dict(net_arch=[16, 16], compile_critic=True))
-    assert not compiled.critic_target.fused_kernels
-    # Without a compiler: a warning that names the cause, and eager PyTorch
+    assert not model.critic_target.fused_kernels and not model.critic.fused_kernels
+    assert not model.actor.fused_kernels
+    # Asked for explicitly without a compiler: an error that names the way out
     import torch.utils.cpp_extension as cpp_extension
 
     from sb3_mpac.common import cpu_kernels
@@ -258,14 +252,16 @@ def test_fused_cpu_kernels_are_the_default_on_a_cpu_unless_configured(tmp_path, 
 
     monkeypatch.setattr(cpu_kernels, "_module", None)
     monkeypatch.setattr(cpp_extension, "load_inline", no_compiler)
-    with pytest.warns(UserWarning, match="eager PyTorch on this CPU .*Ninja is required"):
-        fallback = tiny(device="cpu")
-    assert not fallback.critic_target.fused_kernels
-    fallback.set_logger(configure(None, []))
-    fallback.learn(80)  # trains eagerly
-    # Asked for explicitly, the failure is an error
     with pytest.raises(RuntimeError, match="fused_kernels=True needs a C\\+\\+ compiler"):
         tiny(device="cpu", policy_kwargs=dict(net_arch=[16, 16], fused_kernels=True))
+
+
+@needs_cpu_toolchain
+def test_fused_cpu_kernels_when_asked_for():
+    fused = tiny(device="cpu", policy_kwargs=dict(net_arch=[16, 16], fused_kernels=True))
+    assert fused.critic_target.fused_kernels and fused.critic.fused_kernels and fused.actor.fused_kernels
+    fused.set_logger(configure(None, []))
+    fused.learn(80)
 
 
 def test_target_update_is_sb3_polyak_update():

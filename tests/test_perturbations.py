@@ -107,6 +107,13 @@ def test_quadruped_torso_density_scales_the_torso_mass():
     assert shin.named.model.body_pos["ankle_back_left"] == pytest.approx([0.5, 0, -0.5])
 
 
+def test_quadruped_contact_friction_sets_toes_and_the_floor_as_rwrl():
+    friction = build("quadruped", "contact_friction", 2.0)
+    np.testing.assert_allclose(friction.named.model.geom_friction["floor"], [2.0, 0.1, 0.1])
+    toe = friction.named.model.geom_friction["toe_front_left"]
+    assert toe[0] == pytest.approx(2.0)
+
+
 @pytest.mark.parametrize(
     "env_id, param, value",
     [

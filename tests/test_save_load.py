@@ -88,10 +88,15 @@ def test_load_with_learning_rate_zero_as_rl_zoo_enjoy(tmp_path):
     custom_objects = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0}
     loaded = MPAC.load(path, env=SafePointMassEnv(), custom_objects=custom_objects)
     actor_before = [p.detach().clone() for p in loaded.actor.parameters()]
-    critic_before = [p.detach().clone() for p in loaded.critic.parameters()]
+    probe_obs, probe_actions = th.randn(8, 4), th.rand(8, 2) * 2 - 1
+    with th.no_grad():
+        q_before = loaded.critic(probe_obs, probe_actions)
     loaded.learn(60, reset_num_timesteps=False)
     assert all(th.equal(a, b) for a, b in zip(actor_before, loaded.actor.parameters(), strict=True))
-    assert all(th.equal(a, b) for a, b in zip(critic_before, loaded.critic.parameters(), strict=True))
+    # The critics' Q-values stay (normalize_values may re-express them in new units: the final layer
+    # and its output scale change together)
+    with th.no_grad():
+        th.testing.assert_close(loaded.critic(probe_obs, probe_actions), q_before, rtol=1e-5, atol=1e-5)
     obs = np.zeros((2, 4), np.float32)
     assert loaded.predict(obs, deterministic=True)[0].shape == (2, 2)
 

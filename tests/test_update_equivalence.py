@@ -6,7 +6,9 @@ weights ``g(i/n) - g((i-1)/n)``, one autograd call per head for the influences (
 E-step temperatures from ``scipy.optimize.minimize_scalar`` and the optimizers re-implemented by hand.
 Both sides see the same batch (the replay sample is drawn once and replayed) and the same torch
 random numbers (the global RNG is re-seeded before each side, which draws in the order of
-Algorithm 1: perturbations ``U(n, B, d)``, target-actor noise ``N(n * B, A)``, E-step noise ``N(N, B, A)``).
+Algorithm 1: perturbations ``U(n, B, d)``, target-actor noise ``N(K, B, A)`` (shared by the n perturbed
+copies), E-step noise ``N(N, B, A)``). The critics' output scales (``normalize_values``) are set before
+the reference copies the model, so that both sides start from the same scaled critics.
 
 Actor and critic use plain SGD in most cases: an Adam step is nearly ``lr * sign(grad)`` at the first
 update and would hide a wrongly scaled gradient; one Adam case checks the optimizer state path.
@@ -63,7 +65,7 @@ def member_q(p: dict, e: int, obs: th.Tensor, actions: th.Tensor, n_hidden: int)
     h = th.tanh(h)
     for k in range(n_hidden):
         h = F.elu(h @ p[f"hidden.{k}.weight"][e] + p[f"hidden.{k}.bias"][e, 0])
-    return (h @ p["out.weight"][e] + p["out.bias"][e, 0]).squeeze(-1)
+    return (h @ p["out.weight"][e] + p["out.bias"][e, 0]).squeeze(-1) * p["output_scale"][e]
 
 
 def head_q(p: dict, head: int, n_critics: int, is_cost: bool, obs, actions, n_hidden: int) -> th.Tensor:
@@ -98,6 +100,7 @@ class Reference:
         self.model = model
         clone = lambda module: {k: v.detach().clone() for k, v in module.named_parameters()}  # noqa: E731
         self.critic = clone(model.critic)
+        self.critic["output_scale"] = model.critic.output_scale.clone()  # a buffer, not trained
         self.critic_t = {k: v.detach().clone() for k, v in model.critic_target.state_dict().items()}
         self.actor = clone(model.actor)
         self.actor_t = {k: v.detach().clone() for k, v in model.actor_target.state_dict().items()}
@@ -142,7 +145,8 @@ class Reference:
             states = [obs + (next_obs - obs) * (1.0 + x[k]) for k in range(n)]
         else:
             n, states = 1, [next_obs]
-        noise = th.randn((n * batch, a_dim)).view(n, batch, a_dim)
+        k_samples = model.target_action_samples
+        noise = th.randn((k_samples, batch, a_dim))  # the same draws for the n perturbed copies
         specs = [*model.component_risks, model.cost_risk]
         rewards = [data.vector_rewards[:, i] for i in range(m)] + [data.costs[:, 0]]
         targets = []
@@ -152,8 +156,11 @@ class Reference:
                 samples = []
                 for k in range(n):
                     mean_t, std_t = actor_forward(self.actor_t, states[k], n_actor)
-                    a_next = mean_t + std_t * noise[k]
-                    samples.append(head_q(self.critic_t, h, n_c, is_cost, states[k], a_next, n_hidden))
+                    values = []
+                    for j in range(k_samples):  # E_{a'~pi}[Q(s', a')], actions clipped to the box
+                        a_next = (mean_t + std_t * noise[j]).clamp(-1.0, 1.0)
+                        values.append(head_q(self.critic_t, h, n_c, is_cost, states[k], a_next, n_hidden))
+                    samples.append(sum(values) / k_samples)
                 w = [g_risk(specs[h], i / n) - g_risk(specs[h], (i - 1) / n) for i in range(1, n + 1)]
                 rho = th.empty(batch)
                 for b in range(batch):
@@ -166,10 +173,11 @@ class Reference:
             loss_h = 0.0
             for t in range(n_c):
                 q = member_q(self.critic, h * n_c + t, obs, actions, n_hidden)
-                loss_h = loss_h + 0.5 * (q - targets[h]).square().mean()
+                scale = self.critic["output_scale"][h * n_c + t]  # the loss in the head's own units
+                loss_h = loss_h + 0.5 * ((q - targets[h]) / scale).square().mean()
             losses.append(loss_h)
         sum(losses).backward()
-        self._step(list(self.critic.values()), lr, adam=not self.sgd)
+        self._step([p for k, p in self.critic.items() if k != "output_scale"], lr, adam=not self.sgd)
         # --- influence weights (Eq. 9-10), one fixed-point step from uniform weights
         if model.weighting == "fixed":
             phi = th.full((m, batch), 1.0 / m)
@@ -177,7 +185,7 @@ class Reference:
             phi = th.ones(1, batch)
         else:
             with th.no_grad():
-                a_mean = actor_forward(self.actor, obs, n_actor)[0]
+                a_mean = actor_forward(self.actor, obs, n_actor)[0].clamp(-1.0, 1.0)
             norms = []
             for i in range(m):
                 a = a_mean.clone().requires_grad_(True)
@@ -186,12 +194,13 @@ class Reference:
                 norms.append(grad.norm(dim=-1))
             scores = th.stack([(1.0 / m) * norm / model.influence_tau for norm in norms])
             phi = th.exp(scores) / th.exp(scores).sum(0)
-        # --- E-step (composite Q, Eq. 11; CRPO switch; temperatures)
+        # --- E-step (composite Q, Eq. 11; CRPO switch; temperatures): the online critics just updated
         with th.no_grad():
             mean_t, std_t = actor_forward(self.actor_t, obs, n_actor)
             sampled = mean_t + std_t * th.randn((model.n_action_samples, batch, a_dim))
+            scored = sampled.clamp(-1.0, 1.0)  # the critics see actions in the box
             q_heads = [
-                th.stack([head_q(self.critic_t, h, n_c, h == m, obs, sampled[k], n_hidden) for k in
+                th.stack([head_q(self.critic, h, n_c, h == m, obs, scored[k], n_hidden) for k in
                           range(model.n_action_samples)])
                 for h in range(m + 1)
             ]
@@ -218,8 +227,10 @@ class Reference:
         kl_std = (0.5 * (ratio.square() - 1.0) - ratio.log()).mean(0)
         alpha_mean, alpha_std = F.softplus(self.raw_mean), F.softplus(self.raw_std)
         actor_loss = nll + (alpha_mean.detach() * kl_mean).sum() + (alpha_std.detach() * kl_std).sum()
-        dual_loss = (alpha_mean * (model.kl_mean_epsilon - kl_mean.detach())).sum()
-        dual_loss = dual_loss + (alpha_std * (model.kl_std_epsilon - kl_std.detach())).sum()
+        # The bounds hold for the KL summed over the action dimensions (kl_per_dim_total)
+        bound_mean, bound_std = model.kl_mean_epsilon / a_dim, model.kl_std_epsilon / a_dim
+        dual_loss = (alpha_mean * (bound_mean - kl_mean.detach())).sum()
+        dual_loss = dual_loss + (alpha_std * (bound_std - kl_std.detach())).sum()
         (actor_loss + dual_loss).backward()
         self._step(list(self.actor.values()), lr, adam=not self.sgd)
         self._step([self.raw_mean, self.raw_std], model.dual_lr, adam=True)
@@ -227,7 +238,8 @@ class Reference:
         with th.no_grad():
             for online, target in ((self.critic, self.critic_t), (self.actor, self.actor_t)):
                 for k, p in online.items():
-                    target[k].mul_(1 - model.tau).add_(model.tau * p)
+                    if k != "output_scale":
+                        target[k].mul_(1 - model.tau).add_(model.tau * p)
         return {
             "critic_loss": float(sum(losses).detach()),
             "actor_loss": float(actor_loss.detach()),
@@ -272,6 +284,8 @@ def make_model(
         if cost_bias is not None:  # the cost head's members are the last n_critics
             for critic in (model.critic, model.critic_target):
                 critic.out.bias[-model.n_critics :] = cost_bias
+    model._refresh_value_scale()  # the output scales from the buffer's returns, before the reference copies
+    assert not th.equal(model.critic.output_scale, th.ones_like(model.critic.output_scale))
     return model
 
 
@@ -312,7 +326,8 @@ def test_mpac_update_matches_reference(chunk_rows):
     stats = run_and_compare(model)
     assert model.robust and model.weighting == "influence"
     # The update did move the parameters, and the influence weights are not uniform
-    moved = [not th.equal(p, before[k]) for k, p in model.policy.state_dict().items()]
+    state = model.policy.state_dict()
+    moved = [not th.equal(p, before[k]) for k, p in state.items() if "output_scale" not in k]
     assert all(moved)
     assert abs(stats[-1]["phi_goal"] - 0.5) > 1e-4
 

@@ -30,7 +30,7 @@ CartpoleSwingup-RWRL:
   cost_risk: 'wang_0.75'
   robust: true
   n_perturbations: 5
-  perturbation_epsilon: 0.1
+  perturbation_epsilon: 0.2     # the reference draws 2 * 0.1 * (2u - 1): U[-0.2, 0.2]
   safety: 'crpo'
   cost_limit: 100
 
@@ -60,7 +60,7 @@ WalkerWalk-RWRL:
   cost_risk: 'wang_0.75'
   robust: true
   n_perturbations: 5
-  perturbation_epsilon: 0.1
+  perturbation_epsilon: 0.2     # the reference draws 2 * 0.1 * (2u - 1): U[-0.2, 0.2]
   safety: 'crpo'
   cost_limit: 100
 
@@ -90,7 +90,7 @@ WalkerRun-RWRL:
   cost_risk: 'wang_0.75'
   robust: true
   n_perturbations: 5
-  perturbation_epsilon: 0.1
+  perturbation_epsilon: 0.2     # the reference draws 2 * 0.1 * (2u - 1): U[-0.2, 0.2]
   safety: 'crpo'
   cost_limit: 100
 
@@ -120,7 +120,7 @@ QuadrupedWalk-RWRL:
   cost_risk: 'wang_0.75'
   robust: true
   n_perturbations: 5
-  perturbation_epsilon: 0.1
+  perturbation_epsilon: 0.2     # the reference draws 2 * 0.1 * (2u - 1): U[-0.2, 0.2]
   safety: 'crpo'
   cost_limit: 100
 
@@ -150,6 +150,6 @@ QuadrupedRun-RWRL:
   cost_risk: 'wang_0.75'
   robust: true
   n_perturbations: 5
-  perturbation_epsilon: 0.1
+  perturbation_epsilon: 0.2     # the reference draws 2 * 0.1 * (2u - 1): U[-0.2, 0.2]
   safety: 'crpo'
   cost_limit: 100

@@ -113,9 +113,10 @@ def _quadruped_joint_damping(root: etree._Element, value: float) -> None:
 
 
 def _quadruped_contact_friction(root: etree._Element, value: float) -> None:
-    # Sliding friction of the toes and the floor (MuJoCo uses the larger of the two).
+    # As the RWRL suite: the toes' sliding friction, and the floor's friction "<value> .1 .1"
+    # (torsional and rolling 0.1 as well; MuJoCo combines each coefficient by the larger of the two)
     _find(root, ".//default[@class='toe']/geom").set("friction", _num(value))
-    _find(root, ".//geom[@name='floor']").set("friction", _num(value))
+    _find(root, ".//geom[@name='floor']").set("friction", f"{_num(value)} .1 .1")
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,5 @@
 """Multi-Perspective Actor-Critic (MPAC) as a Stable-Baselines3 off-policy algorithm."""
 
-import warnings
 from collections import deque
 from typing import Any, ClassVar, NamedTuple, TypeVar
 
@@ -98,6 +97,10 @@ class MPAC(OffPolicyAlgorithm):
     :param tau: Soft update coefficient of the target critic and target actor (EMA)
     :param target_update_interval: Update the target networks every this many updates (with ``tau``;
         ``tau=1.0, target_update_interval=100`` is Acme's periodic copy); 1 (the paper): every update
+    :param actor_target_update_interval: The target policy, which the E-step samples and the M-step's
+        KL bounds refer to, is a copy of the policy made every this many updates (Acme's MPO, 100);
+        ``None``: it moves with the critics' targets (``tau``, ``target_update_interval``; the RAMU
+        reference)
     :param gamma: Discount factor
     :param train_freq: Update the model every ``train_freq`` steps (Table 2: env batch of 3000)
     :param gradient_steps: Gradient steps per rollout; -1 means as many as env steps collected
@@ -106,6 +109,8 @@ class MPAC(OffPolicyAlgorithm):
     :param n_perturbations: Perturbed next states n per transition (App. D.1)
     :param perturbation_epsilon: Magnitude eps of the perturbations ``x ~ U[-eps, eps]^d``
     :param n_action_samples: Actions N sampled per state from the target actor in the E-step
+    :param e_step_critic: Which critics score the E-step's sampled actions (and give the cost
+        estimate): ``"target"`` (Acme, the RAMU reference) or ``"online"`` (the critics just updated)
     :param target_action_samples: Next actions K drawn from the target actor per (perturbed) next
         state; the target critic's values are averaged over them before the risk measure, so that
         the risk is over the perturbed models of E_{a' ~ pi}[Q(s', a')] (Eq. 7-8), not over action noise
@@ -168,8 +173,9 @@ class MPAC(OffPolicyAlgorithm):
     :param replay_buffer_kwargs: Keyword arguments of the replay buffer
     :param optimize_memory_usage: SB3's memory-efficient replay buffer variant
     :param policy_kwargs: Additional arguments of the policy (e.g. ``net_arch=[16, 16]``). Without
-        ``fused_kernels`` in it, a CPU model uses the fused CPU kernels when they build (else warns
-        and runs eager PyTorch); ``fused_kernels=False`` keeps eager PyTorch
+        ``fused_kernels=True`` on a CPU runs the no-grad critic and actor evaluations through fused C++
+        kernels (built on first use; needs a C++ compiler and ninja): 2-16% faster updates measured,
+        the results equal eager PyTorch's to float rounding. Off by default
     :param stats_window_size: Window size of the rollout logging (episodes)
     :param tensorboard_log: The log location for tensorboard (if None, no logging)
     :param verbose: Verbosity level: 0 no output, 1 info, 2 debug
@@ -202,16 +208,17 @@ class MPAC(OffPolicyAlgorithm):
         n_perturbations: int = 5,
         perturbation_epsilon: float = 0.1,
         n_action_samples: int = 20,
+        e_step_critic: str = "online",
         target_action_samples: int = 1,
-        shared_target_noise: bool = False,
-        clip_critic_actions: bool = False,
+        shared_target_noise: bool = True,
+        clip_critic_actions: bool = True,
         kl_epsilon: float = 0.1,
         action_penalty_epsilon: float = 1e-3,
         kl_mean_epsilon: float = 0.01,
         kl_std_epsilon: float = 1e-5,
-        kl_per_dim_total: bool = False,
-        init_dual_kl_mean: float = 1.0,
-        init_dual_kl_std: float = 10.0,
+        kl_per_dim_total: bool = True,
+        init_dual_kl_mean: float = 10.0,
+        init_dual_kl_std: float = 100.0,
         init_temperature: float = 1.0,
         dual_lr: float = 0.01,
         max_grad_norm: float | None = None,
@@ -228,7 +235,8 @@ class MPAC(OffPolicyAlgorithm):
         robust: bool = True,
         lagrangian_lr: float = 1e-3,
         target_update_interval: int = 1,
-        normalize_values: bool = False,
+        actor_target_update_interval: int | None = None,
+        normalize_values: bool = True,
         q_bound_tolerance: float | None = 0.1,
         cuda_graph: bool = False,
         replay_buffer_kwargs: dict[str, Any] | None = None,
@@ -270,6 +278,7 @@ class MPAC(OffPolicyAlgorithm):
         self.n_perturbations = n_perturbations
         self.perturbation_epsilon = perturbation_epsilon
         self.n_action_samples = n_action_samples
+        self.e_step_critic = e_step_critic
         self.target_action_samples = target_action_samples
         self.shared_target_noise = shared_target_noise
         self.clip_critic_actions = clip_critic_actions
@@ -301,6 +310,7 @@ class MPAC(OffPolicyAlgorithm):
         self._value_scale: ValueScale | None = None
         self._value_scale_pos = 0
         self.target_update_interval = target_update_interval
+        self.actor_target_update_interval = actor_target_update_interval
         self.cuda_graph = cuda_graph
         self._captured_update: CapturedStep | None = None
         self._updates_since_target = 0
@@ -332,6 +342,8 @@ class MPAC(OffPolicyAlgorithm):
         positive_int("n_action_samples", self.n_action_samples)
         positive_int("target_action_samples", self.target_action_samples)
         positive_int("target_update_interval", self.target_update_interval)
+        if self.actor_target_update_interval is not None:
+            positive_int("actor_target_update_interval", self.actor_target_update_interval)
         positive_int("influence_iters", self.influence_iters)
         positive_int("cost_horizon", self.cost_horizon)
         for name in ("kl_epsilon", "action_penalty_epsilon", "kl_mean_epsilon", "kl_std_epsilon"):
@@ -348,6 +360,8 @@ class MPAC(OffPolicyAlgorithm):
         positive("cost_limit", self.cost_limit, allow_zero=True)
         if not isinstance(self.perturbation_epsilon, th.Tensor):
             positive("perturbation_epsilon", self.perturbation_epsilon, allow_zero=True)
+        if self.e_step_critic not in ("target", "online"):
+            raise ValueError(f"e_step_critic must be 'target' or 'online', got {self.e_step_critic!r}")
         if self.safety not in SAFETY_MODES:
             raise ValueError(f"safety must be one of {SAFETY_MODES}, got {self.safety!r}")
         if self.weighting not in WEIGHTINGS:
@@ -435,7 +449,6 @@ class MPAC(OffPolicyAlgorithm):
                 f"policy_kwargs fused_kernels=True runs CPU kernels, but the device is {self.device}; "
                 "use cuda_graph=True on a GPU instead"
             )
-        self._auto_fused_kernels()
 
         device, action_dim = self.device, int(np.prod(self.action_space.shape))
         # E-step temperatures (solved in closed form every update, warm-started) as device tensors
@@ -493,20 +506,6 @@ class MPAC(OffPolicyAlgorithm):
                 ranges[m] = tuple(self._env_attr("cost_range"))
                 self._bound_sources["cost"] = "cost_range"
         return target_bounds(ranges, self.gamma, self.q_bound_tolerance)
-
-    def _auto_fused_kernels(self) -> None:
-        """
-        On a CPU, unless ``policy_kwargs`` sets ``fused_kernels`` (or ``compile_critic``), use the fused
-        CPU kernels when they build (once, ~20 s, then cached by torch), else warn and stay eager.
-        Decided anew on every set-up (also when loading), so a saved model carries no device choice.
-        """
-        given = {"fused_kernels", "compile_critic"} & set(self.policy_kwargs)
-        if given or self.device.type != "cpu":
-            return
-        try:
-            self.policy.use_fused_kernels()
-        except RuntimeError as error:
-            warnings.warn(f"MPAC runs eager PyTorch on this CPU (about 15% slower): {error}", stacklevel=2)
 
     def _optimizers(self) -> list[th.optim.Optimizer]:
         return [self.actor.optimizer, self.critic.optimizer, self.dual_optimizer, self.lagrange_optimizer]
@@ -581,10 +580,7 @@ class MPAC(OffPolicyAlgorithm):
             total = stats[:n_stats] if total is None else total + stats[:n_stats]
             guards.append(stats)
             self._updates_since_target += 1
-            interval = self.target_update_interval
-            if interval > 1 and self._updates_since_target % interval == 0:
-                with record_function("mpac/ema"):
-                    self._polyak_update()
+            self._periodic_target_updates(self._updates_since_target)
         if total is None:
             return
         # The only host synchronisation of train(): one copy of the statistics and the guard's verdict
@@ -692,14 +688,27 @@ class MPAC(OffPolicyAlgorithm):
             [critic_losses.sum().view(1), critic_losses, policy_stats, phi.mean(dim=1), q_means, target_range]
         )
 
+    def _periodic_target_updates(self, count: int) -> None:
+        """After the ``count``-th update: the target updates that do not happen in every update."""
+        interval = self.target_update_interval
+        if interval > 1 and count % interval == 0:
+            with record_function("mpac/ema"):
+                self._polyak_update()
+        copy_every = self.actor_target_update_interval
+        if copy_every is not None and count % copy_every == 0:
+            with th.no_grad(), record_function("mpac/ema"):
+                th._foreach_copy_([*self.actor_target.parameters()], [*self.actor.parameters()])
+
     def _polyak_update(self) -> None:
         """
         Target networks ``<- (1 - tau) * target + tau * online`` (Algorithm 1, line 8): SB3's
         ``polyak_update`` arithmetic in two multi-tensor ops instead of two per parameter (on a GPU,
         two kernel launches instead of about 40).
         """
-        targets = [*self.critic_target.parameters(), *self.actor_target.parameters()]
-        online = [*self.critic.parameters(), *self.actor.parameters()]
+        targets, online = [*self.critic_target.parameters()], [*self.critic.parameters()]
+        if self.actor_target_update_interval is None:  # (else train() copies the actor periodically)
+            targets += [*self.actor_target.parameters()]
+            online += [*self.actor.parameters()]
         with th.no_grad():
             th._foreach_mul_(targets, 1.0 - self.tau)
             th._foreach_add_(targets, online, alpha=self.tau)
@@ -785,7 +794,8 @@ class MPAC(OffPolicyAlgorithm):
         with th.no_grad(), record_function("mpac/e_step"):
             mean_t, std_t = self.actor_target(obs)
             actions = mean_t + std_t * e_step_noise  # (N, B, A)
-            q = self.critic_target.heads(obs, self._critic_actions(actions).reshape(n_actions * batch, -1))
+            critic = self.critic if self.e_step_critic == "online" else self.critic_target
+            q = critic.heads(obs, self._critic_actions(actions).reshape(n_actions * batch, -1))
             q = self._twin_reduce(q).view(-1, n_actions, batch)  # (H, N, B)
             q_reward, q_cost = composite_q(q[:-1], phi), q[-1]  # Eq. 11; (N, B) each
         with th.no_grad(), record_function("mpac/safety"):

@@ -7,8 +7,8 @@ overridden by keyword.
 - :class:`MPO`: scalar reward, expectation, no perturbations, unconstrained.
 - :class:`CRPO`: MPO plus the CRPO switch on the cost critic.
 - :class:`VDSafe`: vector reward with fixed (equal by default) weights, CRPO, no perturbations.
-- :class:`RAMU`: scalar reward, Wang_0.75 over perturbed next states for reward and cost, CRPO
-  (Queeney & Benosman 2023; facts section 4).
+- :class:`RAMU`: scalar reward, Wang_0.75 over perturbed next states for reward and cost, CRPO, as
+  its reference implementation (Queeney & Benosman 2023, github.com/jqueeney/robust-safe-rl).
 - Domain Randomization is MPO trained on envs whose parameter is drawn uniformly at every reset::
 
       from sb3_mpac import MPO
@@ -113,7 +113,10 @@ class VDSafe(MPAC):
 class RAMU(MPAC):
     """
     RAMU (Queeney & Benosman 2023): MPAC with ``use_vector_reward=False``, ``robust=True``,
-    ``reward_risks="wang_0.75"``, ``cost_risk="wang_0.75"`` and ``safety="crpo"``.
+    ``reward_risks="wang_0.75"``, ``cost_risk="wang_0.75"`` and ``safety="crpo"``; and, as its reference
+    implementation does, perturbations ``x ~ U[-0.2, 0.2]`` (it draws ``2 * 0.1 * (2u - 1)``) and one
+    independent target-actor action per perturbed next state (``target_action_samples=1``,
+    ``shared_target_noise=False``: its risk measure also sees that action noise).
 
     :param policy: The policy model to use (``"MlpPolicy"``)
     :param env: The environment to learn from
@@ -122,6 +125,9 @@ class RAMU(MPAC):
     :param reward_risks: Default ``"wang_0.75"``
     :param cost_risk: Default ``"wang_0.75"`` (the highest costs rank worst)
     :param safety: Default ``"crpo"``
+    :param perturbation_epsilon: Default 0.2
+    :param target_action_samples: Default 1
+    :param shared_target_noise: Default False
     :param kwargs: Any other :class:`MPAC` argument
     """
 
@@ -132,6 +138,9 @@ class RAMU(MPAC):
         *args: Any,
         use_vector_reward: bool = False,
         robust: bool = True,
+        perturbation_epsilon: float = 0.2,
+        target_action_samples: int = 1,
+        shared_target_noise: bool = False,
         reward_risks: str | list[str] | None = "wang_0.75",
         cost_risk: str = "wang_0.75",
         safety: str | None = "crpo",
@@ -143,6 +152,9 @@ class RAMU(MPAC):
             *args,
             use_vector_reward=use_vector_reward,
             robust=robust,
+            perturbation_epsilon=perturbation_epsilon,
+            target_action_samples=target_action_samples,
+            shared_target_noise=shared_target_noise,
             reward_risks=reward_risks,
             cost_risk=cost_risk,
             safety=safety,
