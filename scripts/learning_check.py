@@ -45,6 +45,8 @@ class Task:
     methods: tuple[str, ...]
     settings: dict[str, Any] = field(default_factory=dict)
     reward_is_minus_cost: bool = False
+    #: Fewer steps for some methods (their targets come earlier; saves compute)
+    method_steps: dict[str, int] = field(default_factory=dict)
 
 
 SMALL = dict(learning_starts=1000, train_freq=100, gradient_steps=50)
@@ -58,7 +60,13 @@ TASKS = {
         "CartpoleSwingup-RWRL", 30_000, 5_000, 3, ("sac", "mpo"), dict(LARGE, gamma=0.99), True
     ),
     "cartpole": Task(
-        "CartpoleSwingup-RWRL", 100_000, 10_000, 3, ("sac", "mpo", "crpo", "mpac"), dict(LARGE, gamma=0.99)
+        "CartpoleSwingup-RWRL",
+        100_000,
+        10_000,
+        3,
+        ("sac", "mpo", "crpo", "mpac"),
+        dict(LARGE, gamma=0.99),
+        method_steps=dict(crpo=50_000, mpac=50_000),
     ),
 }
 #: Shared by every method: networks and batch
@@ -153,7 +161,7 @@ def run_job(
     eval_env = make_env(task)
     curve, start, error = [], time.time(), None
     try:
-        while model.num_timesteps < task.steps:
+        while model.num_timesteps < task.method_steps.get(method, task.steps):
             model.learn(task.eval_every, reset_num_timesteps=False)
             mean_return, mean_cost = evaluate(model, eval_env, task.eval_episodes)
             curve.append([model.num_timesteps, mean_return, mean_cost, time.time() - start])

@@ -85,7 +85,9 @@ def test_update_stays_on_a_device_that_holds_no_data(name):
     model._update(data, model._draw_noise(32))  # lazy optimizer state
     with CpuInputs() as mode:
         stats = model._update(data, model._draw_noise(32))
-    assert stats.device.type == "meta" and stats.shape == (len(model._stat_names),)
+    # the statistics, then the divergence guard's per-head target minima and maxima
+    n_stats = len(model._stat_names) + 2 * model.critic.n_heads
+    assert stats.device.type == "meta" and stats.shape == (n_stats,)
     assert mode.ops == []
     # train() reads back once, at the end: the statistics for the logger (the step that fails here)
     with pytest.raises(NotImplementedError, match="meta tensor") as failure:

@@ -131,6 +131,21 @@ def test_env_without_cost_warns_once_and_trains():
         model.learn(120)
     assert sum("inactive" in str(w.message) for w in record) == 1
     assert model.component_names == ["reward"]
+    # The warnings point at the caller, not into SB3; the missing vector reward is named too
+    assert {w.filename for w in record} == {__file__}
+    assert sum("no info['vector_reward']" in str(w.message) for w in record) == 1
+
+
+def test_warnings_only_where_they_apply():
+    import warnings
+
+    from sb3_mpac import MPO
+
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        MPO("MlpPolicy", "Pendulum-v1", **{**TINY, "seed": 0}).learn(60)  # unconstrained, scalar reward
+        tiny().learn(60)  # the toy env has both
+    assert not [w for w in record if "info[" in str(w.message)]
 
 
 class NaNReward(gym.Wrapper):

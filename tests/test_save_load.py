@@ -111,3 +111,26 @@ def test_presets_load_as_their_class(tmp_path, cls):
     obs = np.zeros((1, 4), np.float32)
     expected = model.predict(obs, deterministic=True)[0]
     np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], expected)
+
+
+def test_loading_the_wrong_file_says_what_it_is(tmp_path):
+    from stable_baselines3 import SAC
+
+    SAC("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(net_arch=[8])).save(tmp_path / "sac")
+    with pytest.raises(ValueError, match=r"sac.zip holds a model of another .*stable_baselines3.sac"):
+        MPAC.load(tmp_path / "sac", env=SafePointMassEnv())
+    path = _saved(trained(), tmp_path)
+    wrong_class = "holds an sb3_mpac MPAC model, not one of class MPO: load it with MPAC.load"
+    with pytest.raises(ValueError, match=wrong_class):
+        MPO.load(path, env=SafePointMassEnv())
+    truncated = tmp_path / "truncated.zip"
+    truncated.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    with pytest.raises(ValueError, match="truncated.zip is not a complete model zip"):
+        MPAC.load(truncated)
+    assert type(MPAC.load(path, env=SafePointMassEnv())) is MPAC  # and the right class loads it
+
+
+def test_policy_kwargs_of_the_caller_are_not_changed():
+    policy_kwargs = dict(net_arch=[8, 8])
+    MPAC("MlpPolicy", SafePointMassEnv(), policy_kwargs=policy_kwargs, learning_starts=10)
+    assert policy_kwargs == dict(net_arch=[8, 8])

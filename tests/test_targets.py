@@ -24,13 +24,15 @@ TINY = dict(
 
 def noisy_model(**kwargs) -> MPAC:
     """A filled buffer and critics/actor whose outputs vary across actions (randomized parameters)."""
-    model = MPAC("MlpPolicy", SafePointMassEnv(), **{**TINY, **kwargs})
+    # (q_bound_tolerance=None: random critics give targets the divergence guard would stop)
+    model = MPAC("MlpPolicy", SafePointMassEnv(), **{**TINY, "q_bound_tolerance": None, **kwargs})
     model.learn(60)
     generator = th.Generator().manual_seed(0)
     with th.no_grad():
         for net in (model.critic_target, model.actor_target):
             for p in net.parameters():
                 p.copy_(th.randn(p.shape, generator=generator) * 0.7)
+        model.critic_target.output_scale.fill_(1.0)  # (normalize_values set them from the returns)
     return model
 
 
@@ -48,14 +50,22 @@ def targets_of(model: MPAC, batch: int = 64, seed: int = 0) -> th.Tensor:
 @pytest.mark.parametrize("risk", ["cvar_0.1", "wang_0.75", "cvar_0.5"])
 def test_without_perturbations_every_risk_measure_is_the_expectation(risk):
     # epsilon = 0: the n perturbed next states are the real one, so the risk measure over the models
-    # must give the expectation target. With the same action noise across the n copies it is exact.
-    kwargs = dict(perturbation_epsilon=0.0, n_perturbations=5, target_action_samples=3)
-    risky = noisy_model(reward_risks=risk, cost_risk=risk, shared_target_noise=True, **kwargs)
-    plain = noisy_model(
-        reward_risks="expectation", cost_risk="expectation", shared_target_noise=True, **kwargs
-    )
+    # must give the expectation target. By default the n copies share their action noise: exact.
+    for k in (1, 3):
+        kwargs = dict(perturbation_epsilon=0.0, n_perturbations=5, target_action_samples=k)
+        risky = noisy_model(reward_risks=risk, cost_risk=risk, **kwargs)
+        plain = noisy_model(reward_risks="expectation", cost_risk="expectation", **kwargs)
+        a, b = targets_of(risky, seed=7), targets_of(plain, seed=7)
+        th.testing.assert_close(a, b, rtol=1e-5, atol=1e-5)
+
+
+def test_risk_measures_still_differ_with_perturbations():
+    kwargs = dict(perturbation_epsilon=0.5, n_perturbations=5)
+    risky = noisy_model(reward_risks="cvar_0.1", cost_risk="cvar_0.1", **kwargs)
+    plain = noisy_model(reward_risks="expectation", cost_risk="expectation", **kwargs)
     a, b = targets_of(risky, seed=7), targets_of(plain, seed=7)
-    th.testing.assert_close(a, b, rtol=1e-5, atol=1e-5)
+    assert th.all(a[:-1] <= b[:-1] + 1e-5) and th.all(a[-1] >= b[-1] - 1e-5)  # worse for reward and cost
+    assert float((b - a).abs().mean()) > 1e-3
 
 
 def test_independent_action_noise_bias_shrinks_with_more_action_samples():
@@ -64,6 +74,7 @@ def test_independent_action_noise_bias_shrinks_with_more_action_samples():
     # average over K samples before the risk measure shrinks it towards the Monte-Carlo error.
     def bias(k: int) -> float:
         kwargs = dict(perturbation_epsilon=0.0, n_perturbations=5, target_action_samples=k)
+        kwargs.update(shared_target_noise=False)
         risky = noisy_model(cost_risk="cvar_0.1", **kwargs)
         plain = noisy_model(cost_risk="expectation", **kwargs)
         a, b = targets_of(risky, 256, seed=3)[-1], targets_of(plain, 256, seed=3)[-1]
@@ -118,14 +129,23 @@ def test_target_bounds_and_verdict():
     assert divergence_verdict(nan, 1, bounds)[0] == 1
 
 
+def set_cost_output(model: MPAC, value: float) -> None:
+    """Make the target cost head output ``value`` everywhere (in its own units: divided by its scale)."""
+    members = slice(-model.n_critics, None)
+    with th.no_grad():
+        model.critic_target.out.weight[members] = 0.0
+        model.critic_target.out.bias[members] = value / model.critic_target.output_scale[members].view(
+            -1, 1, 1
+        )
+
+
 def test_a_diverging_critic_stops_training_with_a_named_error(tmp_path):
     model = MPAC("MlpPolicy", SafePointMassEnv(), **TINY)
     model.learn(60)
     path = tmp_path / "model.zip"
     model.save(path)
     saved = path.read_bytes()
-    with th.no_grad():  # the cost head's output far above 1 / (1 - gamma) = 100
-        model.critic_target.out.bias[-model.n_critics :] = 1e4
+    set_cost_output(model, 1e4)  # far above 1 / (1 - gamma) = 100
     with pytest.raises(
         DivergenceError, match=r"update 26: a TD target of the 'cost' head is .*outside \[-10, 110\]"
     ):
@@ -135,11 +155,9 @@ def test_a_diverging_critic_stops_training_with_a_named_error(tmp_path):
     # The range check can be switched off (only non-finite values stop then)
     lenient = MPAC("MlpPolicy", SafePointMassEnv(), **{**TINY, "q_bound_tolerance": None})
     lenient.learn(60)
-    with th.no_grad():
-        lenient.critic_target.out.bias[-lenient.n_critics :] = 1e4
+    set_cost_output(lenient, 1e4)
     lenient.train(2, 32)
-    with th.no_grad():
-        lenient.critic_target.out.bias[-lenient.n_critics :] = float("inf")
+    set_cost_output(lenient, float("inf"))
     with pytest.raises(DivergenceError, match="train/critic_loss is (nan|inf)"):
         lenient.train(2, 32)
 

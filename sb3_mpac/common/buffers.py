@@ -41,7 +41,9 @@ class MultiObjectiveReplayBuffer(ReplayBuffer):
 
     When the env gives no ``info["vector_reward"]`` (or ``use_vector_reward=False``), the scalar
     reward is the single component (``reward_dim`` must then be 1). When it gives no
-    ``info["cost"]``, the cost is 0 and a warning says once that the constraint is inactive.
+    ``info["cost"]``, the cost is 0 and (with ``warn_missing``) a warning says once that the
+    constraint is inactive. ``missing_cost`` and ``missing_vector_reward`` record whether that happened
+    (MPAC warns itself, once and only where it matters, e.g. not for unconstrained MPO).
     Vector rewards are stored as given (``VecNormalize`` normalizes only the scalar reward).
 
     :param buffer_size: Max number of transitions in the buffer
@@ -54,6 +56,7 @@ class MultiObjectiveReplayBuffer(ReplayBuffer):
     :param reward_dim: Number of reward components m (one per reward critic head)
     :param use_vector_reward: Read ``info["vector_reward"]``; if False the scalar reward is the
         single component even when the env provides a vector reward
+    :param warn_missing: Warn once when the env gives no ``info["cost"]``
     """
 
     vector_rewards: np.ndarray
@@ -70,6 +73,7 @@ class MultiObjectiveReplayBuffer(ReplayBuffer):
         handle_timeout_termination: bool = True,
         reward_dim: int = 1,
         use_vector_reward: bool = True,
+        warn_missing: bool = True,
     ):
         if not isinstance(reward_dim, int | np.integer) or reward_dim < 1:
             raise ValueError(f"reward_dim must be a positive integer, got {reward_dim!r}")
@@ -92,6 +96,9 @@ class MultiObjectiveReplayBuffer(ReplayBuffer):
         self.vector_rewards = np.zeros((self.buffer_size, self.n_envs, self.reward_dim), dtype=np.float32)
         self.costs = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
         self.warned_no_cost = False
+        self.warn_missing = warn_missing
+        self.missing_cost = False
+        self.missing_vector_reward = False
 
     def _read_info(self, reward: np.ndarray, infos: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray]:
         """Vector rewards ``(n_envs, m)`` and costs ``(n_envs,)`` from the infos, validated."""
@@ -100,6 +107,7 @@ class MultiObjectiveReplayBuffer(ReplayBuffer):
         for env_index, info in enumerate(infos):
             vector_reward = info.get("vector_reward") if self.use_vector_reward else None
             if vector_reward is None:
+                self.missing_vector_reward = self.missing_vector_reward or self.use_vector_reward
                 if self.reward_dim != 1:
                     raise ValueError(
                         f"The buffer expects {self.reward_dim} reward components but env index {env_index} "
@@ -120,7 +128,8 @@ class MultiObjectiveReplayBuffer(ReplayBuffer):
 
             cost = info.get("cost")
             if cost is None:
-                if not self.warned_no_cost:
+                self.missing_cost = True
+                if self.warn_missing and not self.warned_no_cost:
                     warnings.warn(
                         "The env gives no info['cost']: the cost is taken as 0 and the safety constraint "
                         "is inactive.",

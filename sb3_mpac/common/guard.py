@@ -74,4 +74,5 @@ def divergence_verdict(stats: th.Tensor, n_stats: int, bounds: th.Tensor) -> th.
     bad |= (t_min < bounds[0]).any(dim=1) | (t_max > bounds[1]).any(dim=1)
     first = th.argmax(bad.to(th.int32))  # the first True (0 when none)
     index = th.where(bad.any(), first, -1)
-    return th.cat([index.to(stats.dtype).view(1), stats[first]])
+    row = stats.index_select(0, first.view(1))[0]  # (indexing with a 0-d tensor would read it back)
+    return th.cat([index.to(stats.dtype).view(1), row])

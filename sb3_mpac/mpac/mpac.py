@@ -1,9 +1,12 @@
 """Multi-Perspective Actor-Critic (MPAC) as a Stable-Baselines3 off-policy algorithm."""
 
+import warnings
 from collections import deque
+from pathlib import Path
 from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
+import stable_baselines3
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
@@ -42,6 +45,22 @@ from sb3_mpac.mpac.policies import EnsembleCritic, GaussianActor, MlpPolicy, MPA
 
 SelfMPAC = TypeVar("SelfMPAC", bound="MPAC")
 
+#: Where this package and SB3 live: warnings point at the first frame outside them (the user's code)
+_LIBRARY_DIRS = (
+    str(Path(__file__).resolve().parents[1]),
+    str(Path(stable_baselines3.__file__).resolve().parent),
+)
+
+
+def _user_stacklevel() -> int:
+    """The ``stacklevel`` of a warning that points at the first caller outside sb3_mpac and SB3."""
+    import inspect
+
+    frame, level = inspect.currentframe(), 1
+    while frame is not None and frame.f_code.co_filename.startswith(_LIBRARY_DIRS):
+        frame, level = frame.f_back, level + 1
+    return max(level - 1, 1)
+
 SAFETY_MODES = ("crpo", "lagrangian", None)
 WEIGHTINGS = ("influence", "fixed")
 
@@ -59,6 +78,48 @@ class UpdateNoise(NamedTuple):
     target_action: th.Tensor
     #: ``N(0, 1)`` of the E-step's N sampled actions, ``(N, B, A)``
     e_step: th.Tensor
+
+
+def check_saved_model(path: Any, expected: str) -> None:
+    """
+    Raise a ``ValueError`` unless ``path`` (a path or file object, ``.zip`` optional as in SB3) is a
+    complete model zip written by the sb3_mpac class named ``expected``.
+    """
+    import io
+    import json
+    import zipfile
+
+    if isinstance(path, str | Path) and not Path(path).exists() and Path(f"{path}.zip").exists():
+        path = f"{path}.zip"
+    if not isinstance(path, str | Path | io.BufferedIOBase):
+        return  # other file-like objects: SB3 reports what it finds
+    if isinstance(path, str | Path) and not Path(path).exists():
+        return  # SB3 names the missing file
+    what = f"{path!s}"
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = json.loads(archive.read("data"))
+    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError) as error:
+        raise ValueError(
+            f"{what} is not a complete model zip ({error}); {expected}.load expects a file written by "
+            "model.save() (a truncated or partly copied file gives this too)"
+        ) from error
+    finally:
+        if isinstance(path, io.BufferedIOBase):
+            path.seek(0)
+    saved = data.get("algorithm_name")
+    policy_module = data.get("policy_class", {}).get("__module__", "?")
+    if saved is None and not str(policy_module).startswith("sb3_mpac"):
+        raise ValueError(
+            f"{what} holds a model of another library or algorithm (its policy comes from "
+            f"{policy_module}), not an sb3_mpac model; {expected}.load cannot read it: load it with "
+            "the class that saved it (e.g. stable_baselines3.SAC.load)"
+        )
+    if saved is not None and saved != expected:
+        raise ValueError(
+            f"{what} holds an sb3_mpac {saved} model, not one of class {expected}: load it with {saved}.load "
+            f"(the classes differ in their defaults, e.g. safety, robust targets and weights)"
+        )
 
 
 class MPAC(OffPolicyAlgorithm):
@@ -264,7 +325,7 @@ class MPAC(OffPolicyAlgorithm):
             replay_buffer_class=MultiObjectiveReplayBuffer,
             replay_buffer_kwargs=replay_buffer_kwargs,
             optimize_memory_usage=optimize_memory_usage,
-            policy_kwargs=policy_kwargs,
+            policy_kwargs=dict(policy_kwargs or {}),  # a copy: _setup_model adds n_heads and n_critics
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             verbose=verbose,
@@ -313,6 +374,9 @@ class MPAC(OffPolicyAlgorithm):
         self.actor_target_update_interval = actor_target_update_interval
         self.cuda_graph = cuda_graph
         self._captured_update: CapturedStep | None = None
+        self._warned_missing: set[str] = set()
+        #: Saved with the model: load() checks that a zip is read by the class that wrote it
+        self.algorithm_name = type(self).__name__
         self._updates_since_target = 0
         self.ep_cost_buffer: deque | None = None
         self._ep_cost_running: np.ndarray | None = None
@@ -440,7 +504,9 @@ class MPAC(OffPolicyAlgorithm):
             raise ValueError(
                 f"replay_buffer_kwargs reward_dim={given_dim} but {m} reward components are configured"
             )
-        self.replay_buffer_kwargs.update(reward_dim=m, use_vector_reward=self.use_vector_reward)
+        self.replay_buffer_kwargs.update(
+            reward_dim=m, use_vector_reward=self.use_vector_reward, warn_missing=False  # (MPAC warns itself)
+        )
         self.policy_kwargs.update(n_heads=m + 1, n_critics=self.n_critics)
         super()._setup_model()
         self._create_aliases()
@@ -896,6 +962,30 @@ class MPAC(OffPolicyAlgorithm):
             self._ep_cost_running = np.zeros(self.n_envs)
         return result
 
+    def _store_transition(self, replay_buffer: Any, *args: Any, **kwargs: Any) -> None:
+        super()._store_transition(replay_buffer, *args, **kwargs)
+        self._warn_missing_info(replay_buffer)
+
+    def _warn_missing_info(self, buffer: Any) -> None:
+        """Once each: the env lacks an ``info`` entry that this configuration reads."""
+        name, warned = type(self).__name__, self._warned_missing
+        if getattr(buffer, "missing_cost", False) and self.safety is not None and "cost" not in warned:
+            warned.add("cost")
+            warnings.warn(
+                f"{name}: the env gives no info['cost'], so every cost is 0 and the safety constraint "
+                f"(safety={self.safety!r}) never binds: the constraint is inactive. Give the env a cost "
+                "(e.g. sb3_mpac.envs.CostInfoWrapper) or pass safety=None",
+                stacklevel=_user_stacklevel(),
+            )
+        if getattr(buffer, "missing_vector_reward", False) and "vector_reward" not in warned:
+            warned.add("vector_reward")
+            warnings.warn(
+                f"{name}: the env gives no info['vector_reward'], so the scalar reward is the single "
+                "reward component (one reward critic, no influence weights). Give the env a vector "
+                "reward (e.g. sb3_mpac.envs.VectorRewardInfoWrapper) or pass use_vector_reward=False",
+                stacklevel=_user_stacklevel(),
+            )
+
     def _update_info_buffer(self, infos: list[dict[str, Any]], dones: np.ndarray | None = None) -> None:
         """SB3's episode statistics plus the per-episode cost sum from ``info["cost"]``."""
         super()._update_info_buffer(infos, dones)
@@ -911,6 +1001,18 @@ class MPAC(OffPolicyAlgorithm):
         if self.ep_cost_buffer:
             self.logger.record("rollout/ep_cost_mean", safe_mean(list(self.ep_cost_buffer)))
         super().dump_logs()
+
+    @classmethod
+    def load(  # type: ignore[override]
+        cls: type[SelfMPAC], path: Any, env: GymEnv | None = None, *args: Any, **kwargs: Any
+    ) -> SelfMPAC:
+        """
+        SB3's ``load``, after checking that ``path`` is a complete zip saved by this class: another
+        file, a model of another algorithm (e.g. SB3's SAC) or of another sb3_mpac class (an ``MPAC``
+        zip given to ``MPO.load``) is an error that says what the file holds and what was asked for.
+        """
+        check_saved_model(path, cls.__name__)
+        return super().load(path, env, *args, **kwargs)
 
     def _excluded_save_params(self) -> list[str]:
         return [
@@ -930,6 +1032,7 @@ class MPAC(OffPolicyAlgorithm):
             "_kl_bounds",
             "_value_scale_pos",
             "_captured_update",
+            "_warned_missing",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
