@@ -293,3 +293,28 @@ def test_target_update_is_sb3_polyak_update():
         assert th.equal(model.policy.state_dict()[key], value), key
     after = model.critic_target.parameters()
     assert all(not th.equal(param, old) for param, old in zip(after, before, strict=True))  # they moved
+
+
+def test_long_update_blocks_show_progress_and_count_every_update(capsys, monkeypatch):
+    model = tiny(verbose=1, train_freq=(1, "episode"), gradient_steps=40)
+    monkeypatch.setattr(MPAC, "progress_interval_s", 0.0)
+    model.set_logger(configure(None, []))
+    model.learn(100)  # one episode of 100 steps, past learning_starts: one block of 40 updates
+    lines = [line for line in capsys.readouterr().out.splitlines() if "of this block" in line]
+    assert lines and lines[0].startswith("update 1/40 of this block")
+    assert model._n_updates == 40
+    # Interrupted mid-block (Ctrl-C): the finished updates are counted, the model stays usable
+    calls = {"n": 0}
+    update = model._update
+
+    def interrupted(*args):
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise KeyboardInterrupt
+        return update(*args)
+
+    monkeypatch.setattr(model, "_update", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        model.learn(100, reset_num_timesteps=False)
+    assert model._n_updates == 43
+    assert model.predict(np.zeros(4, np.float32), deterministic=True)[0].shape == (2,)

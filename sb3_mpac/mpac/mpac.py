@@ -1,5 +1,6 @@
 """Multi-Perspective Actor-Critic (MPAC) as a Stable-Baselines3 off-policy algorithm."""
 
+import time
 import warnings
 from collections import deque
 from pathlib import Path
@@ -9,6 +10,7 @@ import numpy as np
 import stable_baselines3
 import torch as th
 from gymnasium import spaces
+from stable_baselines3.common.callbacks import ProgressBarCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
@@ -63,6 +65,38 @@ def _user_stacklevel() -> int:
 
 SAFETY_MODES = ("crpo", "lagrangian", None)
 WEIGHTINGS = ("influence", "fixed")
+
+
+class _BlockProgress:
+    """
+    Progress inside one block of updates (``train_freq=3000`` and one update per step: minutes without
+    an env step): the SB3 progress bar's postfix moves, and with ``verbose >= 1`` a line is printed,
+    both at most every ``MPAC.progress_interval_s`` seconds.
+    """
+
+    def __init__(self, model: "MPAC", n_updates: int):
+        self.model, self.total, self.done = model, n_updates, 0
+        self.start = self.last = time.monotonic()
+        bar = model._progress_bar
+        self.pbar = getattr(bar, "pbar", None) if bar is not None else None
+
+    def step(self) -> None:
+        self.done += 1
+        now = time.monotonic()
+        if now - self.last < self.model.progress_interval_s or self.done == self.total:
+            return
+        self.last = now
+        rate = self.done / (now - self.start)
+        text = f"update {self.done}/{self.total} of this block ({rate:.1f}/s)"
+        if self.pbar is not None:
+            self.pbar.set_postfix_str(text)
+            self.pbar.refresh()
+        if self.model.verbose >= 1:
+            print(f"{text}, {self.model._n_updates} updates in all", flush=True)
+
+    def close(self) -> None:
+        if self.pbar is not None and self.last != self.start:
+            self.pbar.set_postfix_str("")
 
 
 class UpdateNoise(NamedTuple):
@@ -246,6 +280,8 @@ class MPAC(OffPolicyAlgorithm):
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
+    #: Seconds between progress reports inside a block of updates (progress bar, ``verbose >= 1``)
+    progress_interval_s: float = 10.0
     policy: MPACPolicy
     actor: GaussianActor
     actor_target: GaussianActor
@@ -375,6 +411,7 @@ class MPAC(OffPolicyAlgorithm):
         self.cuda_graph = cuda_graph
         self._captured_update: CapturedStep | None = None
         self._warned_missing: set[str] = set()
+        self._progress_bar: ProgressBarCallback | None = None
         #: Saved with the model: load() checks that a zip is read by the class that wrote it
         self.algorithm_name = type(self).__name__
         self._updates_since_target = 0
@@ -634,7 +671,8 @@ class MPAC(OffPolicyAlgorithm):
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
         self._refresh_value_scale()
         total, guards = None, []
-        n_stats = len(self._stat_names)
+        n_stats, first = len(self._stat_names), self._n_updates
+        progress = _BlockProgress(self, gradient_steps)
         for _ in range(gradient_steps):
             with record_function("mpac/sample"):
                 data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
@@ -647,6 +685,9 @@ class MPAC(OffPolicyAlgorithm):
             guards.append(stats)
             self._updates_since_target += 1
             self._periodic_target_updates(self._updates_since_target)
+            self._n_updates += 1  # counted per update: an interrupted block leaves the true count
+            progress.step()
+        progress.close()
         if total is None:
             return
         # The only host synchronisation of train(): one copy of the statistics and the guard's verdict
@@ -654,9 +695,8 @@ class MPAC(OffPolicyAlgorithm):
         values = th.cat([total / gradient_steps, verdict]).tolist()
         bad_update = int(values[n_stats])
         if bad_update >= 0:
-            self._n_updates += bad_update
+            self._n_updates = first + bad_update
             raise self._divergence_error(bad_update, values[n_stats + 1 :])
-        self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/cost_budget", self.cost_budget)
         for name, value in zip(self._stat_names, values[:n_stats], strict=True):
@@ -936,14 +976,22 @@ class MPAC(OffPolicyAlgorithm):
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
     ) -> SelfMPAC:
-        return super().learn(
-            total_timesteps=total_timesteps,
-            callback=callback,
-            log_interval=log_interval,
-            tb_log_name=tb_log_name,
-            reset_num_timesteps=reset_num_timesteps,
-            progress_bar=progress_bar,
-        )
+        try:
+            return super().learn(
+                total_timesteps=total_timesteps,
+                callback=callback,
+                log_interval=log_interval,
+                tb_log_name=tb_log_name,
+                reset_num_timesteps=reset_num_timesteps,
+                progress_bar=progress_bar,
+            )
+        except KeyboardInterrupt:
+            # Ctrl-C: close the progress bar before the interrupt goes on (the model stays usable:
+            # every finished update is counted in _n_updates and can be saved)
+            pbar = getattr(self._progress_bar, "pbar", None)
+            if pbar is not None:
+                pbar.close()
+            raise
 
     def _setup_learn(
         self,
@@ -956,6 +1004,8 @@ class MPAC(OffPolicyAlgorithm):
         result = super()._setup_learn(
             total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
         )
+        callbacks = getattr(result[1], "callbacks", [result[1]])
+        self._progress_bar = next((c for c in callbacks if isinstance(c, ProgressBarCallback)), None)
         if self.ep_cost_buffer is None or reset_num_timesteps:
             self.ep_cost_buffer = deque(maxlen=self._stats_window_size)
         if self._ep_cost_running is None or reset_num_timesteps or len(self._ep_cost_running) != self.n_envs:
@@ -1033,6 +1083,7 @@ class MPAC(OffPolicyAlgorithm):
             "_value_scale_pos",
             "_captured_update",
             "_warned_missing",
+            "_progress_bar",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
