@@ -170,3 +170,12 @@ def test_actor_no_grad_path_with_fused_kernels_equals_eager():
     mean, _ = actor(obs)
     mean.sum().backward()
     assert actor.latent[0].weight.grad is not None
+
+
+def test_build_name_is_per_python_environment(monkeypatch):
+    import sys
+
+    name = cpu_kernels.build_name()
+    assert name == cpu_kernels.build_name() and name.startswith("sb3_mpac_cpu_kernels_")
+    monkeypatch.setattr(sys, "prefix", "/another/venv")
+    assert cpu_kernels.build_name() != name  # two venvs on one machine keep separate builds

@@ -1,4 +1,4 @@
-"""Fused CPU kernels of the critic's no-grad path (``MPACPolicy(fused_kernels=True)``, issue 4).
+"""Fused CPU kernels of the critic's no-grad path (``MPACPolicy(fused_kernels=True)``, opt-in).
 
 On a CPU the E-step's element-wise work runs at memory speed: eager PyTorch makes one pass over the
 ``(E, rows, 256)`` activations per operation (bias, clamp, exp, subtract, maximum for one ELU layer;
@@ -13,13 +13,17 @@ pass per row, while the row is in the L1 cache:
   added to the action block of every sampled action (saves the copy of that block).
 
 They are compiled on first use with ``torch.utils.cpp_extension.load_inline`` (a C++ compiler and
-ninja are needed; about 20 s once, then cached by torch in ``~/.cache/torch_extensions``), with
+ninja are needed; about 20 s once per Python environment, announced on stderr, then cached by torch
+in ``~/.cache/torch_extensions`` under :func:`build_name`), with
 ``-O3 -march=native -ffast-math``: results equal the eager formulas to a few float32 ulps, not bit for
 bit (``tests/test_cpu_kernels.py``). Rows run in parallel on torch's intra-op threads.
 """
 
 from __future__ import annotations
 
+import hashlib
+import sys
+from pathlib import Path
 from types import ModuleType
 
 import torch as th
@@ -108,8 +112,16 @@ def load() -> ModuleType:
         from torch.utils.cpp_extension import load_inline
 
         try:
-            # -march=native code: one build per instruction set (a cache shared across machines)
-            name = f"sb3_mpac_cpu_kernels_{th.backends.cpu.get_cpu_capability().lower()}"
+            name = build_name()
+            from torch.utils.cpp_extension import _get_build_directory
+
+            if not list(Path(_get_build_directory(name, verbose=False)).glob("*.so")):
+                print(
+                    f"sb3_mpac: building the fused CPU kernels ({name}; once per Python environment and "
+                    "instruction set, about 20 s)...",
+                    file=sys.stderr,
+                    flush=True,
+                )
             _module = load_inline(
                 name,
                 cpp_sources=_SOURCE,
@@ -123,6 +135,17 @@ def load() -> ModuleType:
                 f"sb3_mpac's CPU kernels; build failed with: {error}. Use fused_kernels=False instead."
             ) from error
     return _module
+
+
+def build_name() -> str:
+    """
+    Name of the kernels' build in torch's extension cache: one per instruction set (``-march=native``
+    code) and Python environment (interpreter prefix and torch version), so that two environments on
+    one machine do not rebuild over each other's build.
+    """
+    environment = f"{sys.prefix}|{th.__version__}|{sys.version_info[:2]}"
+    digest = hashlib.sha1(environment.encode()).hexdigest()[:10]
+    return f"sb3_mpac_cpu_kernels_{th.backends.cpu.get_cpu_capability().lower()}_{digest}"
 
 
 def supports(x: th.Tensor) -> bool:
