@@ -66,7 +66,7 @@ TASKS = {
         3,
         ("sac", "mpo", "crpo", "mpac"),
         dict(LARGE, gamma=0.99),
-        method_steps=dict(crpo=50_000, mpac=50_000),
+        method_steps=dict(crpo=40_000, mpac=30_000),
     ),
 }
 #: Shared by every method: networks and batch

@@ -147,7 +147,7 @@ def test_a_diverging_critic_stops_training_with_a_named_error(tmp_path):
     saved = path.read_bytes()
     set_cost_output(model, 1e4)  # far above 1 / (1 - gamma) = 100
     with pytest.raises(
-        DivergenceError, match=r"update 26: a TD target of the 'cost' head is .*outside \[-10, 110\]"
+        DivergenceError, match=r"update 26: a TD target of the 'cost' head is .*outside \[-100, 200\]"
     ):
         model.train(5, 32)
     assert model._n_updates == 25  # the updates before the bad one

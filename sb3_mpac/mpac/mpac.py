@@ -256,7 +256,9 @@ class MPAC(OffPolicyAlgorithm):
         silent; ``False`` fits raw values
     :param q_bound_tolerance: Divergence guard (``sb3_mpac.common.guard``): training stops with a
         ``DivergenceError`` naming the update, the head and the value when a loss is non-finite or a TD
-        target leaves the interval its rewards allow, widened by this fraction of its width. The per-step
+        target leaves the interval its rewards allow, widened by this fraction of its width on each side
+        (1.0: for costs in [0, 1] and gamma 0.99, targets in [-100, 200]; a fit that is merely noisy stays
+        inside, a diverging critic leaves it early: 0.1 stopped a healthy MPO run at -10.1). The per-step
         ranges come from the env's ``reward_range`` (scalar reward), ``vector_reward_range`` (one pair per
         component) and ``cost_range`` attributes where it declares them (the RWRL and toy envs do);
         ``None`` keeps only the non-finite check
@@ -334,7 +336,7 @@ class MPAC(OffPolicyAlgorithm):
         target_update_interval: int = 1,
         actor_target_update_interval: int | None = None,
         normalize_values: bool = True,
-        q_bound_tolerance: float | None = 0.1,
+        q_bound_tolerance: float | None = 1.0,
         cuda_graph: bool = False,
         replay_buffer_kwargs: dict[str, Any] | None = None,
         optimize_memory_usage: bool = False,
