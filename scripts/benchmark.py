@@ -1,10 +1,10 @@
-"""How fast is an MPAC update, and how close is it to what the hardware allows? (issue 4)
+"""How fast is an MPAC update, and how close is it to what the hardware allows?
 
 In ONE run on one machine and env (paper configuration: 3 x 256 networks, twin critics, m reward
 heads + a cost head, n = 5 perturbed next states, N = 20 action samples, batch 256):
 
 - MPAC gradient updates/s (``model.train`` on a filled buffer) at 1 and 2 torch threads; the faster
-  thread count is kept for everything else (facts 1: it depends on the shapes, so it is measured);
+  thread count is kept for everything else (it depends on the shapes, so it is measured);
 - env steps/s during ``learn`` (one update per env step as in the paper, ``train_freq`` scaled down);
 - SB3 ``SAC("MlpPolicy")``, 3 x 256, same batch, env and threads: updates/s;
 - FLOPs of one update counted by ``torch.utils.flop_counter.FlopCounterMode`` and by the analytic

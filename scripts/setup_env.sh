@@ -13,7 +13,7 @@ fi
 python -m pip install -q --upgrade pip
 if ! python -c "import torch" >/dev/null 2>&1; then
   # A plain `torch` requirement pulls a multi-GB CUDA build. On machines without a GPU
-  # take the CPU wheel first (facts.md section 1); the package itself only needs torch>=2.8.
+  # take the CPU wheel first (pip would otherwise resolve a CUDA build); the package itself only needs torch>=2.8.
   if command -v nvidia-smi >/dev/null 2>&1; then
     python -m pip install -q "torch>=2.8"
   else

@@ -1,4 +1,4 @@
-"""CUDA checks of the update (issue 4): no host synchronisation, CUDA-graph replay == eager, CPU == GPU.
+"""CUDA checks of the update: no host synchronisation, CUDA-graph replay == eager, CPU == GPU.
 
 Skipped without a CUDA device; ``scripts/gpu_check.sh`` runs them with the GPU benchmark. Two checks
 need no GPU and run everywhere: :class:`CapturedStep`'s input check, and the update on PyTorch's

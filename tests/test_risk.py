@@ -30,7 +30,7 @@ def test_expectation_and_cvar_exact_weights():
     np.testing.assert_allclose(parse_risk("cvar_0.3").weights(10), [1 / 3] * 3 + [0] * 7, atol=1e-12)
 
 
-def test_wang_weights_match_facts():
+def test_wang_weights_match_the_ramu_reference():
     w = parse_risk("wang_0.75").weights(5)
     np.testing.assert_allclose(w, [0.464, 0.227, 0.152, 0.102, 0.056], atol=1e-3)
     # First weight from its definition Phi(Phi^-1(1/5) + 0.75) - 0.

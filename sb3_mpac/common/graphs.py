@@ -1,4 +1,4 @@
-"""CUDA-graph capture of a training step (``MPAC(cuda_graph=True)``, issue 4).
+"""CUDA-graph capture of a training step (``MPAC(cuda_graph=True)``).
 
 An MPAC update launches about 600 small kernels (580 ATen ops on a GPU's path, counted on the meta
 device by scripts/benchmark.py); on a GPU their launch and Python dispatch cost, not the arithmetic,

@@ -1,4 +1,5 @@
-"""MPO policy improvement pieces (Abdolmaleki et al. 2018; paper App. D.4, facts 4).
+"""MPO policy improvement pieces (Abdolmaleki et al. 2018; MPAC paper App. D.4; the RAMU reference
+implementation, Queeney & Benosman 2023).
 
 E-step. For each state, N actions are sampled from the target policy and scored by the objective
 ``q`` (N, B). The non-parametric improved policy weights them with ``softmax_N(q / eta)``, where the

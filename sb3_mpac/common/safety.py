@@ -3,7 +3,7 @@
 The budget ``B`` (Table 2: 100) bounds the undiscounted cost of a ``T``-step episode (T = 1000). The
 cost critic estimates a *discounted* sum, so B is converted to the discounted scale by spreading it
 evenly over the episode, ``(B / T)`` per step, and summing that per-step cost geometrically:
-``(B / T) / (1 - gamma)`` (facts 4: ``(100 / 1000) / (1 - 0.99) = 10``).
+``(B / T) / (1 - gamma)`` (as the RAMU reference implementation: ``(100 / 1000) / (1 - 0.99) = 10``).
 
 Everything taking tensors stays on the device: the CRPO switch is a bool tensor used with
 ``th.where``, never a Python ``if``.

@@ -1,7 +1,8 @@
 """Policies for MPAC: MPO-style Gaussian actor and the multi-head critic ensemble (paper App. D.3).
 
-Networks (D.3, facts section 4): hidden layers of 256 units (three by default); the first layer
-is Linear -> LayerNorm -> tanh, the others Linear -> ELU; the final layer has a small init.
+Networks (MPAC paper App. D.3; as the RAMU reference implementation): hidden layers of 256 units (three
+by default); the first layer is Linear -> LayerNorm -> tanh, the others Linear -> ELU; the final layer
+has a small init.
 
 The critic holds ``H = m + 1`` heads (m reward components, the cost head last) times
 ``n_critics`` twins as ONE ensemble of ``E = H * n_critics`` members with stacked weights
@@ -23,7 +24,7 @@ from torch import nn
 
 from sb3_mpac.common import cpu_kernels
 
-#: Actor std = softplus(raw) * INIT_STD / softplus(0) + MIN_STD, so it starts near 0.3 (facts 4)
+#: Actor std = softplus(raw) * INIT_STD / softplus(0) + MIN_STD, so it starts near 0.3 (RAMU reference)
 INIT_STD = 0.3
 MIN_STD = 1e-3
 #: Final layers are initialised uniformly in [-FINAL_INIT, FINAL_INIT] ("small final init")
