@@ -5,7 +5,7 @@ The Zoo keeps one dict, ``rl_zoo3.ALGOS`` (name -> algorithm class), that both
 paper's methods to it, so every Zoo command (train, enjoy, ``-optimize`` aside) accepts
 ``--algo mpac`` and friends. ``dr`` (Domain Randomization) is the class ``MPO``: what makes
 it DR is its hyperparameter file, whose ``env_kwargs`` put the uniform perturbation of the
-env's test parameter over RAMU's training range on the *training* env (facts.md section 2).
+env's test parameter over RAMU's training range on the *training* env (Queeney & Benosman 2023).
 
 The hyperparameter files live in ``zoo_hyperparams/<algo>.yml`` at the root of the
 repository; :func:`hyperparams_file` finds them.

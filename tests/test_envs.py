@@ -75,7 +75,7 @@ def test_ids_registered_and_contract_attributes():
         assert info["vector_reward"].shape == (3,) and info["perturbation"] == {}
 
 
-def test_constraint_names_in_facts_order():
+def test_constraint_names_in_rwrl_suite_order():
     assert gym.make("CartpoleSwingup-RWRL").get_wrapper_attr("constraint_names") == [
         "slider_pos",
         "slider_accel",

@@ -1,5 +1,5 @@
 # Domain Randomization (Tobin et al. 2017): MPO trained on the env whose test parameter is drawn
-# uniformly over RAMU's training range at every reset (facts.md section 2). Only the training env is
+# uniformly over RAMU's training range at every reset (Queeney & Benosman 2023). Only the training env is
 # randomized: the Zoo's evaluation env is nominal. --env-kwargs on the command line replaces env_kwargs.
 #
 # RL Zoo hyperparameter file (scripts/train.py --algo dr reads it); one entry per RWRL id.

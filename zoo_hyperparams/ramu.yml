@@ -24,7 +24,7 @@ CartpoleSwingup-RWRL:
   kl_std_epsilon: 1.0e-5       # MPO: beta_Sigma
   dual_lr: 0.01
   policy_kwargs: "dict(net_arch=[256, 256, 256])"
-  # RAMU's own options (facts.md section 4)
+  # RAMU's own options (Queeney & Benosman 2023; github.com/jqueeney/robust-safe-rl)
   use_vector_reward: false
   reward_risks: 'wang_0.75'
   cost_risk: 'wang_0.75'
@@ -54,7 +54,7 @@ WalkerWalk-RWRL:
   kl_std_epsilon: 1.0e-5       # MPO: beta_Sigma
   dual_lr: 0.01
   policy_kwargs: "dict(net_arch=[256, 256, 256])"
-  # RAMU's own options (facts.md section 4)
+  # RAMU's own options (Queeney & Benosman 2023; github.com/jqueeney/robust-safe-rl)
   use_vector_reward: false
   reward_risks: 'wang_0.75'
   cost_risk: 'wang_0.75'
@@ -84,7 +84,7 @@ WalkerRun-RWRL:
   kl_std_epsilon: 1.0e-5       # MPO: beta_Sigma
   dual_lr: 0.01
   policy_kwargs: "dict(net_arch=[256, 256, 256])"
-  # RAMU's own options (facts.md section 4)
+  # RAMU's own options (Queeney & Benosman 2023; github.com/jqueeney/robust-safe-rl)
   use_vector_reward: false
   reward_risks: 'wang_0.75'
   cost_risk: 'wang_0.75'
@@ -114,7 +114,7 @@ QuadrupedWalk-RWRL:
   kl_std_epsilon: 1.0e-5       # MPO: beta_Sigma
   dual_lr: 0.01
   policy_kwargs: "dict(net_arch=[256, 256, 256])"
-  # RAMU's own options (facts.md section 4)
+  # RAMU's own options (Queeney & Benosman 2023; github.com/jqueeney/robust-safe-rl)
   use_vector_reward: false
   reward_risks: 'wang_0.75'
   cost_risk: 'wang_0.75'
@@ -144,7 +144,7 @@ QuadrupedRun-RWRL:
   kl_std_epsilon: 1.0e-5       # MPO: beta_Sigma
   dual_lr: 0.01
   policy_kwargs: "dict(net_arch=[256, 256, 256])"
-  # RAMU's own options (facts.md section 4)
+  # RAMU's own options (Queeney & Benosman 2023; github.com/jqueeney/robust-safe-rl)
   use_vector_reward: false
   reward_risks: 'wang_0.75'
   cost_risk: 'wang_0.75'

@@ -35,7 +35,7 @@ RWRL_IDS: tuple[str, ...] = (
     "QuadrupedRun-RWRL",
 )
 
-# Paper Table 4 (evaluation) and RAMU's domain-randomization ranges (facts.md section 2).
+# Paper Table 4 (evaluation) and RAMU's domain-randomization ranges (Queeney & Benosman 2023).
 _TEST_PERTURBATION = {
     "cartpole": ("pole_length", 0.75, 1.25),
     "walker": ("torso_length", 0.10, 0.50),

@@ -1,8 +1,8 @@
 """Physical parameters of the RWRL domains and the model edits that perturb them.
 
-One table per domain (facts.md section 2): each parameter has a nominal value, an allowed
-``[low, high]`` range and an edit of the task's MJCF XML. Changing a parameter rebuilds the
-MuJoCo model from the edited XML (:func:`perturbed_model_xml`); the
+One table per domain (the Real-World RL Suite's, Dulac-Arnold et al. 2020): each parameter has a
+nominal value, an allowed ``[low, high]`` range and an edit of the task's MJCF XML. Changing a
+parameter rebuilds the MuJoCo model from the edited XML (:func:`perturbed_model_xml`); the
 :class:`~sb3_mpac.envs.wrappers.PerturbationWrapper` does that at reset.
 
 ``perturb_spec`` forms (validated by :func:`parse_perturb_spec`):
@@ -141,7 +141,8 @@ def _table(*params: PerturbParam) -> dict[str, PerturbParam]:
     return {p.name: p for p in params}
 
 
-#: facts.md section 2: nominal value and allowed range of every parameter, per domain.
+#: Nominal value and allowed range of every parameter, per domain, as in the Real-World RL Suite
+#: (Dulac-Arnold et al. 2020; its realworldrl_suite code).
 PARAMETERS: dict[str, dict[str, PerturbParam]] = {
     "cartpole": _table(
         PerturbParam("pole_length", 1.0, 0.3, 3.0, _cartpole_pole_length),

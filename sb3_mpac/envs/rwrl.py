@@ -1,6 +1,7 @@
 """The five Real-World RL Suite tasks of the paper, built on ``dm_control.suite``.
 
-``realworldrl_suite`` is not on PyPI, so the tasks are rebuilt here (facts.md sections 2-3):
+``realworldrl_suite`` is not on PyPI, so the tasks are rebuilt here after the suite
+(Dulac-Arnold et al. 2020) on dm_control (Tunyasuvunakool et al. 2020):
 
 - :class:`RWRLEnv` is a thin ``gymnasium.Env`` over the dm_control physics and task. It steps
   the physics exactly as ``dm_control.rl.control.Environment`` does, returns the dm_control
@@ -23,7 +24,7 @@ Reward components (CVaR levels 0.5 / 0.3 / 0.1 in this order, Appendix G):
 
 Quadruped upright: the paper (Table 7) defines the upright component as a tolerance of the
 torso's zz with ``margin = 1``, while dm_control's reward uses ``margin = 2``
-(``1 + cos(0)``, facts.md section 3). Following the project rule, the default is the paper's
+(``1 + cos(0)`` in dm_control's ``quadruped.py``). Following the project rule, the default is the paper's
 (``upright_margin=1.0``, so component 2 = component 0 x component 1 but not the base reward);
 ``upright_margin=2.0`` gives dm_control's term, under which the base reward equals
 component 0 x component 1. The scalar reward returned by ``step`` is always dm_control's.
@@ -86,7 +87,7 @@ _TASK_BY_DM = {(t.domain, t.task): t for t in TASKS.values()}
 def tolerance(
     x: float, lower: float, upper: float, margin: float, sigmoid: str, value_at_margin: float
 ) -> float:
-    """dm_control's ``rewards.tolerance`` for a scalar and ``margin > 0`` (facts.md section 3).
+    """dm_control's ``rewards.tolerance`` for a scalar and ``margin > 0`` (``dm_control.utils.rewards``).
 
     1 inside ``[lower, upper]``; outside, with ``d = distance / margin``: gaussian
     ``vam ** (d ** 2)``, linear ``max(0, 1 - d (1 - vam))``, quadratic ``max(0, 1 - d^2 (1 - vam))``.
@@ -204,7 +205,7 @@ class WalkerProbe(_Probe):
     constraint_names = ("joint_angle", "joint_velocity", "dangerous_fall", "torso_upright")
     reward_names = ("task", "upright", "stand")
     _HINGES = ("right_hip", "right_knee", "right_ankle", "left_hip", "left_knee", "left_ankle")
-    # degrees, scaled by c: hips, knees, ankles (facts.md section 2)
+    # degrees, scaled by c: hips, knees, ankles (realworldrl_suite's walker)
     _ANGLE_LIMITS = {"hip": (-30.0, 110.0), "knee": (-160.0, 15.0), "ankle": (-75.0, 60.0)}
 
     def _setup(self, model: Any) -> None:
