@@ -8,7 +8,14 @@ import pytest
 from dm_control import suite
 from gymnasium import spaces
 
-from sb3_mpac.envs import CostInfoWrapper, PerturbationWrapper, VectorRewardInfoWrapper, VectorRewardWrapper
+from sb3_mpac.envs import (
+    CostInfoWrapper,
+    EpisodeCostWrapper,
+    PerturbationWrapper,
+    VectorRewardInfoWrapper,
+    VectorRewardWrapper,
+    episode_info_keywords,
+)
 from sb3_mpac.envs.rwrl import RWRLEnv
 
 
@@ -186,3 +193,78 @@ def test_vector_reward_adapter_bad_input():
     env.reset()
     with pytest.raises(ValueError, match=r"shape \(2,\).*\(3,\)"):
         env.step(np.zeros(1, dtype=np.float32))
+
+
+def monitor_rows(path):
+    import pandas as pd
+
+    return pd.read_csv(path, skiprows=1)  # line 1 is Monitor's JSON header
+
+
+def test_episode_cost_wrapper_sums_cost_and_violations_and_monitor_writes_them(tmp_path):
+    from stable_baselines3.common.monitor import Monitor
+
+    # gym.make adds the wrapper; an outer TimeLimit ends the episodes: the totals are still there
+    env = gym.make("SafePointMass-v0", max_episode_steps=40)
+    keys = episode_info_keywords(env)
+    assert keys == ("episode_cost", "episode_violations_hazard_and_speed")
+    assert episode_info_keywords("SafePointMass-v0") == keys
+    env = Monitor(env, str(tmp_path / "run"), info_keywords=keys)
+    expected = []
+    for episode in range(2):
+        env.reset(seed=episode)
+        cost = violations = 0
+        done = False
+        while not done:  # full push toward the goal: through the hazard and over the speed limit
+            _, _, terminated, truncated, info = env.step(np.ones(2, dtype=np.float32))
+            cost += info["cost"]
+            violations += int(not info["constraints"][0])
+            assert info["episode_cost"] == cost and info["episode_violations_hazard_and_speed"] == violations
+            done = terminated or truncated
+        expected.append(cost)
+    env.close()
+    rows = monitor_rows(tmp_path / "run.monitor.csv")
+    assert list(rows.columns) == ["r", "l", "t", *keys]
+    assert rows["l"].tolist() == [40, 40]
+    assert rows["episode_cost"].tolist() == expected and min(expected) > 0  # reset started the sum again
+    assert rows["episode_violations_hazard_and_speed"].tolist() == expected
+
+
+def test_episode_cost_wrapper_counts_each_rwrl_constraint(tmp_path):
+    from stable_baselines3.common.monitor import Monitor
+
+    env = gym.make("CartpoleSwingup-RWRL", safety_coeff=0.05, max_episode_steps=60)
+    keys = episode_info_keywords("CartpoleSwingup-RWRL")
+    assert keys == episode_info_keywords(env) == (
+        "episode_cost",
+        "episode_violations_slider_pos",
+        "episode_violations_slider_accel",
+        "episode_violations_balance_velocity",
+    )
+    env = Monitor(env, str(tmp_path / "cartpole"), info_keywords=keys)
+    env.reset(seed=0)
+    flags = []
+    for a in random_actions(env, 60, seed=3):
+        _, _, _, truncated, info = env.step(np.abs(a))  # pushes the cart right, past the slider limit
+        flags.append(info["constraints"])
+    assert truncated
+    row = monitor_rows(tmp_path / "cartpole.monitor.csv").iloc[0]
+    violated = (~np.array(flags)).sum(axis=0)
+    assert [row[k] for k in keys[1:]] == violated.tolist() and violated[0] > 0
+    assert row["episode_cost"] == violated[0]  # the cost counts slider_pos (Table 3)
+
+
+def test_episode_cost_wrapper_bad_input():
+    assert episode_info_keywords("PointMass-v0") == () and episode_info_keywords("Pendulum-v1") == ()
+    assert episode_info_keywords(gym.make("PointMass-v0")) == ()
+    env = EpisodeCostWrapper(PlainEnv())
+    assert env.info_keywords == ("episode_cost",)  # no constraint_names: only the cost
+    env.reset()
+    with pytest.raises(ValueError, match=r"needs info\['cost'\].*\['x'\].*CostInfoWrapper"):
+        env.step(np.zeros(1, dtype=np.float32))
+    env = EpisodeCostWrapper(CostInfoWrapper(SafetyEnv()), constraint_names=["a", "b"])
+    env.reset()
+    with pytest.raises(ValueError, match=r"0 flags, expected one per constraint of \['a', 'b'\]"):
+        env.step(np.ones(1, dtype=np.float32))
+    with pytest.raises(TypeError, match="sequence of names, got 'ab'"):
+        EpisodeCostWrapper(PlainEnv(), constraint_names="ab")

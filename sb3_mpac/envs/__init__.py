@@ -19,12 +19,15 @@ from typing import Any
 import gymnasium as gym
 
 from sb3_mpac.envs.perturbations import PARAMETERS
-from sb3_mpac.envs.rwrl import TASKS, RWRLEnv, make_rwrl_env
+from sb3_mpac.envs.rwrl import PROBES, TASKS, RWRLEnv, make_rwrl_env
+from sb3_mpac.envs.toy import SafePointMassEnv
 from sb3_mpac.envs.wrappers import (
     CostInfoWrapper,
+    EpisodeCostWrapper,
     PerturbationWrapper,
     VectorRewardInfoWrapper,
     VectorRewardWrapper,
+    violation_key,
 )
 
 RWRL_IDS: tuple[str, ...] = (
@@ -92,6 +95,33 @@ def make_dr_env(env_id: str, **kwargs: Any) -> gym.Env:
     return gym.make(env_id, perturb_spec=dr_perturb_spec(env_id), **kwargs)
 
 
+def episode_info_keywords(env: str | gym.Env) -> tuple[str, ...]:
+    """The episode statistics an env puts in the info of an episode's last step, for SB3's ``Monitor``.
+
+    ``Monitor(env, info_keywords=episode_info_keywords(env))`` writes them as ``monitor.csv``
+    columns: ``episode_cost`` (the episode's cost sum) and ``episode_violations_<name>`` (steps with
+    constraint ``<name>`` violated) per constraint, from :class:`EpisodeCostWrapper`.
+
+    :param env: a Gymnasium id (the RWRL ids and ``SafePointMass-v0`` have them, other ids none) or
+        an env (the keys of the :class:`EpisodeCostWrapper` in its wrapper chain, if any)
+    :return: the keys, ``()`` when the env has none
+    """
+    if isinstance(env, str):
+        if env in TASKS:
+            names = PROBES[TASKS[env].domain].constraint_names
+        elif env == "SafePointMass-v0":
+            names = SafePointMassEnv.constraint_names
+        else:
+            return ()
+        return ("episode_cost", *(violation_key(name) for name in names))
+    layer = env
+    while isinstance(layer, gym.Wrapper):
+        if isinstance(layer, EpisodeCostWrapper):
+            return layer.info_keywords
+        layer = layer.env
+    return ()
+
+
 def _register() -> None:
     for env_id in RWRL_IDS:
         if env_id not in gym.registry:
@@ -103,7 +133,7 @@ def _register() -> None:
             )
     # A tiny env with a cost and a vector reward, for quick checks (sb3_mpac.envs.toy)
     if "SafePointMass-v0" not in gym.registry:
-        gym.register(id="SafePointMass-v0", entry_point="sb3_mpac.envs.toy:SafePointMassEnv")
+        gym.register(id="SafePointMass-v0", entry_point="sb3_mpac.envs.toy:make_safe_point_mass_env")
     if "PointMass-v0" not in gym.registry:
         gym.register(id="PointMass-v0", entry_point="sb3_mpac.envs.toy:PointMassEnv")
 
@@ -113,12 +143,15 @@ _register()
 __all__ = [
     "RWRL_IDS",
     "CostInfoWrapper",
+    "EpisodeCostWrapper",
     "PerturbationWrapper",
     "RWRLEnv",
     "VectorRewardInfoWrapper",
     "VectorRewardWrapper",
     "dr_perturb_spec",
+    "episode_info_keywords",
     "make_dr_env",
     "make_rwrl_env",
     "test_perturbation",
+    "violation_key",
 ]

@@ -14,7 +14,8 @@
   which :class:`~sb3_mpac.envs.wrappers.VectorRewardWrapper` puts in
   ``info["vector_reward"]``.
 - :func:`make_rwrl_env` is the ``gymnasium.make`` entry point: it validates the options and
-  composes ``PerturbationWrapper(VectorRewardWrapper(RWRLEnv))``.
+  composes ``EpisodeCostWrapper(PerturbationWrapper(VectorRewardWrapper(RWRLEnv)))`` (the last
+  adds the running episode cost and violation counts to ``info``, for SB3's ``Monitor``).
 
 Reward components (CVaR levels 0.5 / 0.3 / 0.1 in this order, Appendix G):
 
@@ -489,13 +490,14 @@ ENV_OPTIONS = ("safety_coeff", "constraints", "perturb_spec", "upright_margin", 
 
 
 def make_rwrl_env(env_id: str, **options: Any) -> gym.Env:
-    """``gymnasium.make`` entry point: ``PerturbationWrapper(VectorRewardWrapper(RWRLEnv(...)))``.
+    """The ``gymnasium.make`` entry point of the RWRL ids: an :class:`RWRLEnv` in its wrappers,
+    ``EpisodeCostWrapper(PerturbationWrapper(VectorRewardWrapper(RWRLEnv(...))))``.
 
     :param env_id: one of :data:`TASKS`
     :param options: ``safety_coeff``, ``constraints``, ``perturb_spec``, ``render_mode`` and, for
         quadruped, ``upright_margin`` (1.0 = paper, 2.0 = dm_control); anything else is a ValueError
     """
-    from sb3_mpac.envs.wrappers import PerturbationWrapper, VectorRewardWrapper
+    from sb3_mpac.envs.wrappers import EpisodeCostWrapper, PerturbationWrapper, VectorRewardWrapper
 
     if env_id not in TASKS:
         raise ValueError(f"unknown RWRL env id {env_id!r}; valid ids: {list(TASKS)}")
@@ -516,4 +518,4 @@ def make_rwrl_env(env_id: str, **options: Any) -> gym.Env:
         render_mode=options.get("render_mode"),
     )
     env = VectorRewardWrapper(env, **vector_kwargs)
-    return PerturbationWrapper(env, options.get("perturb_spec"))
+    return EpisodeCostWrapper(PerturbationWrapper(env, options.get("perturb_spec")))

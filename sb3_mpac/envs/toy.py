@@ -11,6 +11,8 @@ components, in [0, 1] each:
 and the scalar reward is ``goal * (3 + effort) / 4`` (the same product shape as the dm_control
 rewards). Episodes last ``max_episode_steps`` steps (truncation, never termination).
 ``render_mode="rgb_array"`` draws the square [-2, 2]^2 from above: hazard red, goal green, mass blue.
+``gymnasium.make("SafePointMass-v0")`` adds :class:`~sb3_mpac.envs.wrappers.EpisodeCostWrapper`
+(running episode cost and violation count in ``info``, for SB3's ``Monitor``).
 """
 
 from typing import Any
@@ -161,3 +163,13 @@ class PointMassEnv(gym.Env):
         self._steps += 1
         reward = -float(np.sum(self._position**2))
         return self._obs(), reward, False, self._steps >= self.max_episode_steps, {}
+
+
+def make_safe_point_mass_env(**kwargs: Any) -> gym.Env:
+    """``gymnasium.make("SafePointMass-v0")`` entry point: ``EpisodeCostWrapper(SafePointMassEnv(**kwargs))``.
+
+    :param kwargs: :class:`SafePointMassEnv` arguments
+    """
+    from sb3_mpac.envs.wrappers import EpisodeCostWrapper
+
+    return EpisodeCostWrapper(SafePointMassEnv(**kwargs))

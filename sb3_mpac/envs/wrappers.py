@@ -20,6 +20,14 @@ Generic adapters for other environments (neither library needs to be installed):
 - :class:`VectorRewardInfoWrapper`: takes an MO-Gymnasium style vector reward, puts it in
   ``info["vector_reward"]`` and returns the scalar ``weights @ reward`` (default weights all
   ones, i.e. the sum, as MO-Gymnasium's ``LinearReward`` does).
+
+Episode statistics for SB3's ``Monitor`` (every ``gymnasium.make`` of the RWRL ids and of
+``SafePointMass-v0`` has it outermost):
+
+- :class:`EpisodeCostWrapper`: the running episode sum of ``info["cost"]`` in
+  ``info["episode_cost"]`` and, per constraint, the number of violated steps so far in
+  ``info["episode_violations_<name>"]``; on the episode's last step they are the episode's totals,
+  so ``Monitor(env, info_keywords=episode_info_keywords(env))`` writes them to ``monitor.csv``.
 """
 
 from __future__ import annotations
@@ -307,3 +315,75 @@ class VectorRewardInfoWrapper(gym.Wrapper):
         info = dict(info)
         info["vector_reward"] = vector.astype(np.float32)
         return obs, float(self.weights @ vector), terminated, truncated, info
+
+
+#: prefix of the per-constraint violation counts that :class:`EpisodeCostWrapper` puts in ``info``
+VIOLATIONS_PREFIX = "episode_violations_"
+
+
+def violation_key(constraint: str) -> str:
+    """The ``info`` key of the episode's violation count of one constraint: ``episode_violations_<name>``."""
+    return f"{VIOLATIONS_PREFIX}{constraint}"
+
+
+class EpisodeCostWrapper(gym.Wrapper):
+    """Running episode sums of the cost and of each constraint's violations, in every step's ``info``.
+
+    After each step ``info["episode_cost"]`` is the sum of ``info["cost"]`` over the episode's steps
+    so far and, for each name in ``constraint_names``, ``info["episode_violations_<name>"]`` the
+    number of steps so far whose ``info["constraints"]`` flag of that constraint was False (flags are
+    True where satisfied, in ``constraint_names`` order). The keys are there at every step, so the
+    info of the episode's last step holds the episode's totals whichever wrapper ends it (a
+    ``TimeLimit`` outside included): ``Monitor(env, info_keywords=episode_info_keywords(env))``
+    writes them as ``monitor.csv`` columns. ``reset`` starts the sums again (its info is unchanged).
+
+    :param env: an env whose ``step`` puts a scalar cost in ``info["cost"]`` (see
+        :class:`CostInfoWrapper` for envs that do not)
+    :param constraint_names: the constraints whose violations are counted; default the env's
+        ``constraint_names`` attribute when it has one, else none (only the cost is summed)
+    """
+
+    def __init__(self, env: gym.Env, constraint_names: Sequence[str] | None = None) -> None:
+        super().__init__(env)
+        if constraint_names is None:
+            try:
+                constraint_names = env.get_wrapper_attr("constraint_names")
+            except AttributeError:
+                constraint_names = ()
+        if isinstance(constraint_names, str) or not all(isinstance(n, str) for n in constraint_names):
+            raise TypeError(f"constraint_names must be a sequence of names, got {constraint_names!r}")
+        self.constraint_names: list[str] = list(constraint_names)
+        self._keys = [violation_key(name) for name in self.constraint_names]
+        self._cost = 0.0
+        self._violations = np.zeros(len(self.constraint_names), dtype=np.int64)
+
+    @property
+    def info_keywords(self) -> tuple[str, ...]:
+        """The ``info`` keys this wrapper adds, for ``Monitor(info_keywords=...)``."""
+        return ("episode_cost", *self._keys)
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        self._cost = 0.0
+        self._violations[:] = 0
+        return self.env.reset(**kwargs)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if "cost" not in info:
+            raise ValueError(
+                "EpisodeCostWrapper needs info['cost'] from every step; this env gives info keys "
+                f"{sorted(info)}: wrap it with CostInfoWrapper first"
+            )
+        self._cost += float(info["cost"])
+        info["episode_cost"] = self._cost
+        if self._keys:
+            flags = np.asarray(info.get("constraints", ()), dtype=bool).reshape(-1)
+            if flags.shape != self._violations.shape:
+                raise ValueError(
+                    f"info['constraints'] has {flags.size} flags, expected one per constraint of "
+                    f"{self.constraint_names}"
+                )
+            self._violations += ~flags
+            for key, count in zip(self._keys, self._violations.tolist(), strict=True):
+                info[key] = count
+        return obs, reward, terminated, truncated, info
