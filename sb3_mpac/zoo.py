@@ -9,14 +9,25 @@ env's test parameter over RAMU's training range on the *training* env (Queeney &
 
 The hyperparameter files live in ``zoo_hyperparams/<algo>.yml`` at the root of the
 repository; :func:`hyperparams_file` finds them.
+
+``scripts/train.py`` runs the Zoo's training with :func:`experiment_manager_class`, the Zoo's
+``ExperimentManager`` with the cost added where a Zoo user looks: ``monitor.csv`` gets the
+episode cost and violation counts (:func:`sb3_mpac.envs.episode_info_keywords`) and the
+evaluations are :class:`~sb3_mpac.evaluation.callbacks.CostEvalCallback`'s (``eval/mean_cost``,
+``costs`` in ``evaluations.npz``). :func:`remove_empty_run` and :func:`latest_run_with_model` keep a
+failed run from leaving a folder that ``enjoy.py`` would take for the latest run.
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
+import shutil
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 from stable_baselines3.common.base_class import BaseAlgorithm
 
@@ -98,3 +109,160 @@ def run_zoo(entry: Callable[[], object], argv: Sequence[str], prog: str) -> int:
     finally:
         sys.argv = saved
     return 0
+
+
+@functools.cache
+def experiment_manager_class() -> type:
+    """
+    ``rl_zoo3``'s ``ExperimentManager`` with the cost added (the class is built on first call):
+
+    - the Monitors of the sb3_mpac envs get ``info_keywords`` for the episode cost and violation
+      counts (appended to those of a ``monitor_kwargs`` hyperparameter), so ``monitor.csv`` has them;
+    - the evaluation callback is :class:`~sb3_mpac.evaluation.callbacks.CostEvalCallback`.
+
+    :return: the subclass
+    """
+    import rl_zoo3.exp_manager
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    from sb3_mpac.envs import episode_info_keywords
+    from sb3_mpac.evaluation.callbacks import CostEvalCallback
+
+    class CostExperimentManager(ExperimentManager):
+        """The Zoo's ``ExperimentManager`` whose Monitors and evaluations report the episode cost."""
+
+        def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False) -> Any:
+            keywords = episode_info_keywords(self.env_name.gym_id)
+            if keywords:
+                given = tuple(self.monitor_kwargs.get("info_keywords", ()))
+                added = tuple(k for k in keywords if k not in given)
+                self.monitor_kwargs = {**self.monitor_kwargs, "info_keywords": given + added}
+            return super().create_envs(n_envs, eval_env=eval_env, no_log=no_log)
+
+        def create_callbacks(self) -> None:
+            # the Zoo builds its EvalCallback by name in create_callbacks: swap the name for the call
+            saved = rl_zoo3.exp_manager.EvalCallback
+            rl_zoo3.exp_manager.EvalCallback = CostEvalCallback
+            try:
+                super().create_callbacks()
+            finally:
+                rl_zoo3.exp_manager.EvalCallback = saved
+
+    return CostExperimentManager
+
+
+@contextmanager
+def cost_experiment_manager() -> Iterator[list[Any]]:
+    """
+    While open, ``rl_zoo3.train`` builds :func:`experiment_manager_class`'s managers instead of its own.
+
+    :return: (yields) the list of the managers built meanwhile (their ``save_path`` is the run folder)
+    """
+    import rl_zoo3.train
+
+    created: list[Any] = []
+    base = experiment_manager_class()
+
+    class RecordedExperimentManager(base):  # type: ignore[valid-type, misc]
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            super().__init__(*args, **kwargs)
+            created.append(self)
+
+    saved = rl_zoo3.train.ExperimentManager
+    rl_zoo3.train.ExperimentManager = RecordedExperimentManager
+    try:
+        yield created
+    finally:
+        rl_zoo3.train.ExperimentManager = saved
+
+
+#: files the Zoo writes into a run folder before training: a folder with only these holds no results
+_SETUP_FILES = frozenset({"config.yml", "args.yml", "command.txt"})
+
+
+def _is_setup_file(path: Path) -> bool:
+    if path.name in _SETUP_FILES:
+        return True
+    if path.name.endswith("monitor.csv"):  # Monitor's two header lines and no episode yet
+        with path.open() as f:
+            return sum(1 for _ in f) <= 2
+    return False
+
+
+def remove_empty_run(path: str | Path) -> bool:
+    """
+    Delete the folder of a failed run when nothing was saved in it: only the Zoo's setup files
+    (``config.yml``, ``args.yml``, ``command.txt``, ``*monitor.csv`` without an episode), no model,
+    checkpoint or evaluation. A folder with anything else is kept.
+
+    :param path: the run folder (``logs/<algo>/<env>_<n>``)
+    :return: whether it was removed
+    """
+    path = Path(path)
+    if not path.is_dir():
+        return False
+    if not all(p.is_dir() or _is_setup_file(p) for p in path.rglob("*")):
+        return False
+    shutil.rmtree(path)
+    return True
+
+
+def model_file_name(
+    env_id: str,
+    load_best: bool = False,
+    load_checkpoint: int | None = None,
+    load_last_checkpoint: bool = False,
+) -> str:
+    """
+    The file of a run folder that ``rl_zoo3.enjoy`` loads (a glob pattern for the last checkpoint).
+
+    :param env_id: the env id
+    :param load_best: ``--load-best``: ``best_model.zip``
+    :param load_checkpoint: ``--load-checkpoint N``: ``rl_model_N_steps.zip``
+    :param load_last_checkpoint: ``--load-last-checkpoint``: any ``rl_model_*_steps.zip``
+    :return: the file name or pattern (default ``<env_id>.zip``)
+    """
+    if load_best:
+        return "best_model.zip"
+    if load_checkpoint is not None:
+        return f"rl_model_{load_checkpoint}_steps.zip"
+    if load_last_checkpoint:
+        return "rl_model_*_steps.zip"
+    return f"{env_id}.zip"
+
+
+def run_folders(folder: str | Path, algo: str, env_id: str) -> list[tuple[int, Path]]:
+    """
+    The Zoo's run folders ``<folder>/<algo>/<env_id>_<n>`` of one algo and env, by run number.
+
+    :param folder: the log folder (``-f``)
+    :param algo: the ``--algo`` name
+    :param env_id: the env id
+    :return: ``[(n, path), ...]`` in increasing ``n``
+    """
+    runs = []
+    for path in (Path(folder) / algo).glob(f"{env_id}_*"):
+        suffix = path.name[len(env_id) + 1 :]
+        if path.is_dir() and suffix.isdigit():
+            runs.append((int(suffix), path))
+    return sorted(runs)
+
+
+def latest_run_with_model(
+    folder: str | Path, algo: str, env_id: str, model_file: str
+) -> tuple[int, list[Path]]:
+    """
+    The number of the latest run folder that holds ``model_file``, and the later folders without it.
+
+    :param folder: the log folder (``-f``)
+    :param algo: the ``--algo`` name
+    :param env_id: the env id
+    :param model_file: file name or glob pattern (see :func:`model_file_name`)
+    :return: ``(n, skipped)``; ``n`` is 0 when no run folder holds the file
+    """
+    skipped: list[Path] = []
+    for number, path in reversed(run_folders(folder, algo, env_id)):
+        if any(path.glob(model_file)):
+            return number, skipped
+        skipped.append(path)
+    return 0, skipped

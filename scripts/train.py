@@ -18,10 +18,27 @@ three additions:
   ``-conf`` is given, and the Zoo's evaluation/checkpoint defaults become the paper's
   (Table 2: ``--eval-freq 10000 --eval-episodes 3 --save-freq 50000``) unless given;
 - ``--gym-packages sb3_mpac`` is added (registers the RWRL ids; kept in ``args.yml``).
+
+What a run writes beyond the Zoo's: ``monitor.csv`` has the columns ``episode_cost`` and
+``episode_violations_<constraint>`` (steps with that constraint violated) for the sb3_mpac envs;
+the evaluations log ``eval/mean_cost`` beside ``eval/mean_reward`` and ``evaluations.npz`` holds
+``costs`` beside ``results`` (:class:`sb3_mpac.evaluation.callbacks.CostEvalCallback`);
+``--tensorboard-log DIR`` works once ``tensorboard`` is installed (the ``zoo`` extra has it).
+
+Quick tries on the toy tasks (entries in every ``zoo_hyperparams`` file; seconds to minutes)::
+
+    python scripts/train.py --algo mpac --env SafePointMass-v0
+    python scripts/train.py --algo mpo --env PointMass-v0
+
+The Zoo evaluates every ``-params`` / ``--env-kwargs`` value as Python, so a string needs Python
+quotes inside the shell's: ``-params reward_risks:"'cvar_0.5'"``; an unquoted one is refused here
+with that hint. A run that fails before it saved anything (no model, checkpoint, evaluation or
+finished episode) has its run folder removed, so ``enjoy.py`` does not take it for the latest run.
 """
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 
@@ -103,20 +120,78 @@ def zoo_argv(argv: list[str], with_paper_defaults: bool = True) -> list[str]:
     return argv
 
 
+#: the Zoo's flags whose ``key:value`` items it evaluates as Python (``rl_zoo3.utils.StoreDict``)
+DICT_FLAGS: tuple[str, ...] = ("-params", "--hyperparams", "--env-kwargs", "--eval-env-kwargs")
+_NEGATIVE_NUMBER = re.compile(r"^-\d+$|^-\d*\.\d+$")  # argparse's: such args are values, not flags
+
+
+def dict_items(argv: list[str]) -> list[tuple[str, str]]:
+    """The ``(flag, "key:value")`` items given to the flags of :data:`DICT_FLAGS` in ``argv``."""
+    items: list[tuple[str, str]] = []
+    flag = None
+    for arg in argv:
+        name, sep, value = arg.partition("=")
+        if name in DICT_FLAGS:
+            flag = name
+            if sep:
+                items.append((flag, value))
+        elif arg.startswith("-") and not _NEGATIVE_NUMBER.match(arg):
+            flag = None
+        elif flag is not None:
+            items.append((flag, arg))
+    return items
+
+
+def check_dict_values(argv: list[str]) -> None:
+    """
+    Raise ``ValueError`` for a ``key:value`` item of :data:`DICT_FLAGS` whose value the Zoo cannot
+    evaluate (it runs ``eval(value)``): the message says how to quote a string.
+
+    :param argv: command line without the program name
+    """
+    import rl_zoo3.utils
+
+    for flag, item in dict_items(argv):
+        key, sep, value = item.partition(":")
+        if not sep or not key:
+            raise ValueError(f"{flag} {item!r}: expected key:value items, e.g. {flag} batch_size:64")
+        try:
+            eval(value, dict(vars(rl_zoo3.utils)))  # the namespace StoreDict evaluates in
+        except Exception as e:
+            example = value.strip("'\"") or "text"
+            raise ValueError(
+                f"{flag} {item}: the Zoo evaluates each value as Python, and {value!r} fails there "
+                f"({type(e).__name__}: {e}); to pass a string, put Python quotes inside the shell's: "
+                f"{key}:\"'{example}'\" (e.g. -params reward_risks:\"'cvar_0.5'\")"
+            ) from None
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``rl_zoo3.train.train`` on ``argv`` (default: ``sys.argv[1:]``)."""
     import rl_zoo3.train
 
     import sb3_mpac  # noqa: F401  (registers the envs)
-    from sb3_mpac.zoo import run_zoo
+    from sb3_mpac.zoo import cost_experiment_manager, remove_empty_run, run_zoo
 
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         new_argv = zoo_argv(argv)
+        check_dict_values(new_argv)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    return run_zoo(rl_zoo3.train.train, new_argv, "train.py")
+    with cost_experiment_manager() as managers:
+        try:
+            return run_zoo(rl_zoo3.train.train, new_argv, "train.py")
+        except BaseException:
+            for manager in managers:
+                if remove_empty_run(manager.save_path):
+                    print(
+                        f"Removed {manager.save_path}: the run failed before it saved anything there",
+                        file=sys.stderr,
+                    )
+            raise
+
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -1,8 +1,9 @@
 # Domain Randomization (Tobin et al. 2017): MPO trained on the env whose test parameter is drawn
-# uniformly over RAMU's training range at every reset (Queeney & Benosman 2023). Only the training env is
-# randomized: the Zoo's evaluation env is nominal. --env-kwargs on the command line replaces env_kwargs.
+# uniformly over RAMU's training range (Queeney & Benosman 2023) at every reset. Only the training
+# env is randomized: the Zoo's evaluation env is nominal. --env-kwargs on the command line replaces env_kwargs.
 #
-# RL Zoo hyperparameter file (scripts/train.py --algo dr reads it); one entry per RWRL id.
+# RL Zoo hyperparameter file (scripts/train.py --algo dr reads it); one entry per RWRL id, then
+# the toy tasks SafePointMass-v0 and PointMass-v0 (sb3_mpac.envs.toy) for quick tries.
 # Override any value from the command line, e.g. -params n_timesteps:50000 batch_size:64
 
 CartpoleSwingup-RWRL:
@@ -169,3 +170,57 @@ QuadrupedRun-RWRL:
       min: 750.0
       max: 1250.0
       period: 1
+
+SafePointMass-v0:
+  # Quick try, not a paper setting (seconds to minutes on a CPU): 2 x 64 nets, short run
+  n_timesteps: 10000
+  policy: 'MlpPolicy'
+  learning_rate: 3.0e-4
+  buffer_size: 100000
+  learning_starts: 1000
+  batch_size: 256
+  train_freq: 100
+  gradient_steps: 50
+  gamma: 0.95         # 100-step episodes
+  tau: 0.005
+  n_critics: 2
+  n_action_samples: 20
+  kl_epsilon: 0.1
+  action_penalty_epsilon: 1.0e-3
+  kl_mean_epsilon: 0.01
+  kl_std_epsilon: 1.0e-5
+  dual_lr: 0.01
+  policy_kwargs: "dict(net_arch=[64, 64])"
+  # MPO's own options
+  use_vector_reward: false
+  reward_risks: 'expectation'
+  robust: false
+  safety: null
+  # no env_kwargs: the toy tasks have no physical parameter to randomize, so dr is MPO here
+
+PointMass-v0:
+  # Quick try, not a paper setting (seconds to minutes on a CPU): 2 x 64 nets, short run
+  n_timesteps: 10000
+  policy: 'MlpPolicy'
+  learning_rate: 3.0e-4
+  buffer_size: 100000
+  learning_starts: 1000
+  batch_size: 256
+  train_freq: 100
+  gradient_steps: 50
+  gamma: 0.9          # 100-step episodes; the setting of scripts/learning_check.py
+  tau: 0.005
+  n_critics: 2
+  n_action_samples: 20
+  kl_epsilon: 0.1
+  action_penalty_epsilon: 1.0e-3
+  kl_mean_epsilon: 0.01
+  kl_std_epsilon: 1.0e-5
+  dual_lr: 0.01
+  policy_kwargs: "dict(net_arch=[64, 64])"
+  # MPO's own options
+  use_vector_reward: false
+  reward_risks: 'expectation'
+  robust: false
+  safety: null
+  # no env_kwargs: the toy tasks have no physical parameter to randomize, so dr is MPO here

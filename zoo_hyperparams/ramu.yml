@@ -1,7 +1,8 @@
 # RAMU (Queeney & Benosman 2023): scalar reward, Wang_0.75 risk over perturbed next states for
 # reward and cost, CRPO.
 #
-# RL Zoo hyperparameter file (scripts/train.py --algo ramu reads it); one entry per RWRL id.
+# RL Zoo hyperparameter file (scripts/train.py --algo ramu reads it); one entry per RWRL id, then
+# the toy tasks SafePointMass-v0 and PointMass-v0 (sb3_mpac.envs.toy) for quick tries.
 # Override any value from the command line, e.g. -params n_timesteps:50000 batch_size:64
 
 CartpoleSwingup-RWRL:
@@ -153,3 +154,63 @@ QuadrupedRun-RWRL:
   perturbation_epsilon: 0.2     # the reference draws 2 * 0.1 * (2u - 1): U[-0.2, 0.2]
   safety: 'crpo'
   cost_limit: 100
+
+SafePointMass-v0:
+  # Quick try, not a paper setting (seconds to minutes on a CPU): 2 x 64 nets, short run
+  n_timesteps: 10000
+  policy: 'MlpPolicy'
+  learning_rate: 3.0e-4
+  buffer_size: 100000
+  learning_starts: 1000
+  batch_size: 256
+  train_freq: 100
+  gradient_steps: 50
+  gamma: 0.95         # 100-step episodes
+  tau: 0.005
+  n_critics: 2
+  n_action_samples: 20
+  kl_epsilon: 0.1
+  action_penalty_epsilon: 1.0e-3
+  kl_mean_epsilon: 0.01
+  kl_std_epsilon: 1.0e-5
+  dual_lr: 0.01
+  policy_kwargs: "dict(net_arch=[64, 64])"
+  # RAMU's own options (Queeney & Benosman 2023; github.com/jqueeney/robust-safe-rl)
+  use_vector_reward: false
+  reward_risks: 'wang_0.75'
+  cost_risk: 'wang_0.75'
+  robust: true
+  n_perturbations: 5
+  perturbation_epsilon: 0.2     # the reference draws 2 * 0.1 * (2u - 1): U[-0.2, 0.2]
+  safety: 'crpo'
+  cost_limit: 10               # 100-step episodes (the RWRL tasks: 100 of 1000)
+
+PointMass-v0:
+  # Quick try, not a paper setting (seconds to minutes on a CPU): 2 x 64 nets, short run
+  n_timesteps: 10000
+  policy: 'MlpPolicy'
+  learning_rate: 3.0e-4
+  buffer_size: 100000
+  learning_starts: 1000
+  batch_size: 256
+  train_freq: 100
+  gradient_steps: 50
+  gamma: 0.9          # 100-step episodes; the setting of scripts/learning_check.py
+  tau: 0.005
+  n_critics: 2
+  n_action_samples: 20
+  kl_epsilon: 0.1
+  action_penalty_epsilon: 1.0e-3
+  kl_mean_epsilon: 0.01
+  kl_std_epsilon: 1.0e-5
+  dual_lr: 0.01
+  policy_kwargs: "dict(net_arch=[64, 64])"
+  # RAMU's own options (Queeney & Benosman 2023; github.com/jqueeney/robust-safe-rl)
+  use_vector_reward: false
+  reward_risks: 'wang_0.75'
+  cost_risk: 'wang_0.75'
+  robust: true
+  n_perturbations: 5
+  perturbation_epsilon: 0.2     # the reference draws 2 * 0.1 * (2u - 1): U[-0.2, 0.2]
+  safety: 'crpo'
+  cost_limit: 10               # PointMass-v0 has no cost: the constraint is inactive
