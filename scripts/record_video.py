@@ -16,7 +16,8 @@ unless ``--stochastic``; a new episode starts when one ends), one frame per step
 acts in. Each finished episode's reward and cost are printed.
 
 Output (``-o``, default ``<run folder>/videos/<model name>.mp4``): an mp4 (H.264) through
-``imageio-ffmpeg`` (in the ``zoo`` extra); without it, a GIF next to the asked path, said so.
+``imageio-ffmpeg`` (in the ``zoo`` extra); without it, a GIF next to the asked path, said so (a
+GIF merges identical consecutive frames into one longer frame: same duration, fewer frames).
 The RWRL envs render with MuJoCo: on a machine without a display ``import sb3_mpac`` picks
 ``MUJOCO_GL=egl``; set ``MUJOCO_GL=osmesa`` where there is no EGL (CPU rendering, needs OSMesa).
 """
@@ -173,7 +174,10 @@ def record_video(
         output = output.with_suffix(".gif")
         print(f"imageio-ffmpeg is not installed (pip install imageio-ffmpeg): writing a GIF, {output}")
     kwargs = {**(env_kwargs or {}), "render_mode": "rgb_array"}
-    env = gym.make(env_id, **kwargs)
+    try:
+        env = gym.make(env_id, **kwargs)
+    except TypeError as e:  # an env class without a render_mode argument
+        raise ValueError(f"{env_id} draws no rgb_array frames (render_mode='rgb_array': {e})") from None
     if fps is None:
         fps = int(env.metadata.get("render_fps") or 30)
     normalizer = None
@@ -208,6 +212,9 @@ def record_video(
                     f"{env_id} could not render ({type(e).__name__}: {e}); for MuJoCo envs on a machine "
                     "without a display set MUJOCO_GL=egl (GPU/EGL) or MUJOCO_GL=osmesa (CPU)"
                 ) from e
+            if frame is None:
+                modes = env.metadata.get("render_modes", [])
+                raise ValueError(f"{env_id} draws no rgb_array frames (its render modes: {modes})")
             write(np.asarray(frame, dtype=np.uint8))
             policy_obs = normalizer.normalize_obs(obs) if normalizer is not None else obs
             action, _ = model.predict(policy_obs, deterministic=deterministic)
@@ -224,10 +231,15 @@ def record_video(
                 obs, _ = env.reset()
                 episode_reward = episode_cost = 0.0
                 length = 0
-    finally:
+    except BaseException:
         if writer is not None:
             writer.close()
+        output.unlink(missing_ok=True)  # no partial video
+        raise
+    finally:
         env.close()
+    if writer is not None:
+        writer.close()
     if frames is not None:
         imageio.mimsave(output, frames, duration=1000.0 / fps, loop=0)
     print(f"Wrote {n_steps} frames ({n_steps / fps:.1f} s at {fps} fps) to {output}")
