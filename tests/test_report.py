@@ -200,3 +200,38 @@ def test_report_script(results, tmp_path, capsys):
     assert "| MPAC | 70.0 [" in printed and str(tmp_path / "rep" / "fig1_iqm.png") in printed
     assert script.main([str(results), "-o", str(tmp_path / "rep"), "--reference", "crpo"]) == 2
     assert "no results for the reference method 'crpo'" in capsys.readouterr().err
+
+
+def test_figures_say_what_the_reference_tick_and_rank_1_mean(results, tmp_path):
+    import pandas as pd
+
+    from sb3_mpac.evaluation.report import order_methods, plot_iqm, plot_rank_by_env, plot_rank_distribution
+
+    out = make_report(results, tmp_path / "report", reps=50)
+    ranks = pd.read_csv(out["files"]["ranks_csv"])
+    methods = order_methods(ranks["algo"].unique())
+    fig1 = plot_iqm(out["summary"], tmp_path / "f1.png")
+    notes = [t.get_text() for t in fig1.texts]
+    assert any(n.startswith("MPO is the reference") and "tick at 1" in n for n in notes), notes
+    assert "Normalized to MPO" in " ".join(notes)
+    fig1 = plot_iqm(out["summary"], tmp_path / "f1b.png", reference="crpo")  # not among the methods
+    assert not any("is the reference" in t.get_text() for t in fig1.texts)
+
+    fig2 = plot_rank_distribution(ranks, methods, tmp_path / "f2.png")
+    titles = [ax.get_title() for ax in fig2.axes]
+    assert titles == [
+        "(a) Reward rankings\n(1 = highest mean return)",
+        "(b) Cost rankings\n(1 = lowest mean cost)",
+    ]
+    assert fig2.axes[1].get_legend().get_title().get_text() == "rank (1 = best)"
+
+    fig5 = plot_rank_by_env(ranks, methods, ["EnvA", "EnvB"], tmp_path / "f5.png")
+    axes = fig5.axes
+    assert [ax.get_title() for ax in axes] == [
+        "EnvA: reward\n(1 = highest mean return)",
+        "EnvB: reward\n(1 = highest mean return)",
+        "EnvA: cost\n(1 = lowest mean cost)",
+        "EnvB: cost\n(1 = lowest mean cost)",
+    ]
+    assert axes[0].get_ylabel() == axes[2].get_ylabel() == "fraction of perturbation values"
+    assert axes[1].get_legend().get_title().get_text() == "rank (1 = best)"

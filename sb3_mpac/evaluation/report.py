@@ -439,8 +439,16 @@ def _plt():
     return plt
 
 
-def plot_iqm(summary: dict[str, MethodSummary], path: Path) -> None:
-    """Figure 1: IQM of normalized reward and cost with 95% CIs (rliable's interval plot)."""
+def plot_iqm(summary: dict[str, MethodSummary], path: Path, reference: str = "mpo") -> Any:
+    """
+    Figure 1: IQM of normalized reward and cost with 95% CIs (rliable's interval plot). A note on
+    the figure says that the reference method's interval is a tick at 1 (it is its own normalizer).
+
+    :param summary: from :func:`summarize`
+    :param path: the PNG to write
+    :param reference: the method everything is normalized to
+    :return: the (closed) matplotlib figure
+    """
     from rliable import plot_utils
 
     plt = _plt()
@@ -455,19 +463,35 @@ def plot_iqm(summary: dict[str, MethodSummary], path: Path) -> None:
         )
         for m in methods
     }
+    xlabel_y = -0.45 / max(1, len(methods)) - 0.12
     fig, _ = plot_utils.plot_interval_estimates(
         points,
         intervals,
         metric_names=["Reward (IQM, norm.)", "Cost (IQM, norm.)"],
         algorithms=[names[m] for m in methods],
-        xlabel="Normalized to MPO (higher reward, lower cost is better)",
+        xlabel=f"Normalized to {display_name(reference)} (higher reward, lower cost is better)",
         subfigure_width=4.5,
         row_height=0.6,
-        xlabel_y_coordinate=-0.45 / max(1, len(methods)) - 0.12,
+        xlabel_y_coordinate=xlabel_y,
         wspace=0.25,
     )
+    if reference in methods:
+        fig.text(
+            0.5,
+            xlabel_y - 0.08,
+            f"{display_name(reference)} is the reference: each of its cells is divided by its own mean, so "
+            "its interval is a short tick at 1 (no width when its seeds agree)",
+            ha="center",
+            va="top",
+            fontsize=11,
+        )
     fig.savefig(path, bbox_inches="tight", dpi=120)
     plt.close(fig)
+    return fig
+
+
+#: what rank 1 means, said on Figures 2 and 5
+RANK_MEANING = {"reward_rank": "1 = highest mean return", "cost_rank": "1 = lowest mean cost"}
 
 
 def _rank_bars(ax: Any, ranks: pd.DataFrame, column: str, methods: Sequence[str], title: str) -> None:
@@ -486,31 +510,52 @@ def _rank_bars(ax: Any, ranks: pd.DataFrame, column: str, methods: Sequence[str]
     ax.set_title(title)
 
 
-def plot_rank_distribution(ranks: pd.DataFrame, methods: Sequence[str], path: Path) -> None:
-    """Figure 2: distribution of reward and cost ranks over all envs and values (1 = best)."""
+def plot_rank_distribution(ranks: pd.DataFrame, methods: Sequence[str], path: Path) -> Any:
+    """
+    Figure 2: distribution of reward and cost ranks over all envs and values (rank 1 = best: the
+    highest mean return, the lowest mean cost; said in the titles and the legend).
+
+    :param ranks: from :func:`rank_table`
+    :param methods: the method labels, in plot order
+    :param path: the PNG to write
+    :return: the (closed) matplotlib figure
+    """
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(4 + 1.2 * len(methods), 4), sharey=True)
-    _rank_bars(axes[0], ranks, "reward_rank", methods, "(a) Reward rankings")
-    _rank_bars(axes[1], ranks, "cost_rank", methods, "(b) Cost rankings")
+    for ax, column, title in ((axes[0], "reward_rank", "(a) Reward"), (axes[1], "cost_rank", "(b) Cost")):
+        _rank_bars(ax, ranks, column, methods, f"{title} rankings\n({RANK_MEANING[column]})")
     axes[0].set_ylabel("fraction of (env, perturbation) settings")
-    axes[1].legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    axes[1].legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), title="rank (1 = best)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+    return fig
 
 
-def plot_rank_by_env(ranks: pd.DataFrame, methods: Sequence[str], envs: Sequence[str], path: Path) -> None:
-    """Figure 5: reward (top row) and cost (bottom row) rank distributions per env."""
+def plot_rank_by_env(ranks: pd.DataFrame, methods: Sequence[str], envs: Sequence[str], path: Path) -> Any:
+    """
+    Figure 5: reward (top row) and cost (bottom row) rank distributions per env (rank 1 = best: the
+    highest mean return, the lowest mean cost; said in the titles and the legend).
+
+    :param ranks: from :func:`rank_table`
+    :param methods: the method labels, in plot order
+    :param envs: the envs, one column each
+    :param path: the PNG to write
+    :return: the (closed) matplotlib figure
+    """
     plt = _plt()
     fig, axes = plt.subplots(2, len(envs), figsize=(1.5 + 1.0 * len(methods) * len(envs), 7), squeeze=False)
     for j, env in enumerate(envs):
         sub = ranks[ranks["env"] == env]
-        _rank_bars(axes[0, j], sub, "reward_rank", methods, f"{env}: reward")
-        _rank_bars(axes[1, j], sub, "cost_rank", methods, f"{env}: cost")
-    axes[0, -1].legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))
+        _rank_bars(axes[0, j], sub, "reward_rank", methods, f"{env}: reward\n({RANK_MEANING['reward_rank']})")
+        _rank_bars(axes[1, j], sub, "cost_rank", methods, f"{env}: cost\n({RANK_MEANING['cost_rank']})")
+    for i in range(2):
+        axes[i, 0].set_ylabel("fraction of perturbation values")
+    axes[0, -1].legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), title="rank (1 = best)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+    return fig
 
 
 def plot_robustness(
@@ -672,7 +717,7 @@ def make_report(
     files["table1_md"].write_text(markdown + "\n")
 
     files["fig1"] = out / FIGURES["fig1"]
-    plot_iqm(summary, files["fig1"])
+    plot_iqm(summary, files["fig1"], reference)
     ranks, left_out = rank_table(cells, order)
     if left_out:
         notes.append(
