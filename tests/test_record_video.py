@@ -99,3 +99,20 @@ def test_bad_input_is_named(model_zip, tmp_path, capsys):
     assert "PointMass-v0 draws no rgb_array frames" in capsys.readouterr().err
     with pytest.raises(ValueError, match="n_steps must be a positive integer"):
         record.record_video(model_zip, "mpac", ENV, tmp_path / "b.mp4", n_steps=0)
+
+
+def test_picks_the_checkpoint_asked_for(model_zip, tmp_path, capsys):
+    import shutil
+
+    record = load_script("record_video")
+    run = tmp_path / "mpac" / f"{ENV}_3"
+    run.mkdir(parents=True)
+    for steps in (900, 1000, 100):  # 1000 is the last, although "1000" < "900" as text
+        shutil.copy(model_zip, run / f"rl_model_{steps}_steps.zip")
+    base = ["--algo", "mpac", "--env", ENV, "-f", str(tmp_path), "-n", "2", "-o", str(tmp_path / "v.gif")]
+    assert record.main([*base, "--load-last-checkpoint"]) == 0
+    assert f"Loading {run / 'rl_model_1000_steps.zip'}" in capsys.readouterr().out
+    assert record.main([*base, "--load-checkpoint", "900"]) == 0
+    assert f"Loading {run / 'rl_model_900_steps.zip'}" in capsys.readouterr().out
+    assert record.main([*base, "--load-best"]) == 2  # no best_model.zip in any run
+    assert "best_model.zip" in capsys.readouterr().err
