@@ -22,7 +22,27 @@ import numpy as np
 from gymnasium import spaces
 
 
-class SafePointMassEnv(gym.Env):
+class _PointMass(gym.Env):
+    """
+    What the toy point masses share: position and velocity in ``dim`` dimensions (observed together),
+    a force in ``[-1, 1]^dim``, episodes truncated after ``max_episode_steps`` steps.
+    """
+
+    def __init__(self, dim: int, max_episode_steps: int):
+        if max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be a positive integer, got {max_episode_steps}")
+        self.max_episode_steps = max_episode_steps
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(2 * dim,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(dim,), dtype=np.float32)
+        self._position = np.zeros(dim)
+        self._velocity = np.zeros(dim)
+        self._steps = 0
+
+    def _obs(self) -> np.ndarray:
+        return np.concatenate([self._position, self._velocity]).astype(np.float32)
+
+
+class SafePointMassEnv(_PointMass):
     """
     2-D point mass driven to a goal past a hazard, with ``info["cost"]`` and ``info["vector_reward"]``.
 
@@ -54,26 +74,16 @@ class SafePointMassEnv(gym.Env):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
-        if max_episode_steps < 1:
-            raise ValueError(f"max_episode_steps must be a positive integer, got {max_episode_steps}")
+        super().__init__(2, max_episode_steps)
         if hazard_radius < 0 or speed_limit <= 0:
             raise ValueError(
                 f"hazard_radius must be >= 0 and speed_limit > 0, got {hazard_radius} and {speed_limit}"
             )
-        self.max_episode_steps = max_episode_steps
         self.hazard_radius = hazard_radius
         self.speed_limit = speed_limit
         self.goal = np.array([1.0, 1.0])
         self._max_distance = float(np.linalg.norm(self.goal - np.array([-2.0, -2.0])))  # farthest corner
         self.dt, self.force, self.friction = 0.1, 2.0, 0.1
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        self._position = np.zeros(2)
-        self._velocity = np.zeros(2)
-        self._steps = 0
-
-    def _obs(self) -> np.ndarray:
-        return np.concatenate([self._position, self._velocity]).astype(np.float32)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -119,7 +129,7 @@ class SafePointMassEnv(gym.Env):
         return image
 
 
-class PointMassEnv(gym.Env):
+class PointMassEnv(_PointMass):
     """
     A point mass on a line to hold at the origin (a 2-D state): the smallest continuous-control task
     on which an agent's critic must resolve how its action changes the future, for learning checks.
@@ -135,17 +145,7 @@ class PointMassEnv(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, max_episode_steps: int = 100):
-        if max_episode_steps < 1:
-            raise ValueError(f"max_episode_steps must be a positive integer, got {max_episode_steps}")
-        self.max_episode_steps = max_episode_steps
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float32)
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
-        self._position = np.zeros(1)
-        self._velocity = np.zeros(1)
-        self._steps = 0
-
-    def _obs(self) -> np.ndarray:
-        return np.concatenate([self._position, self._velocity]).astype(np.float32)
+        super().__init__(1, max_episode_steps)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
