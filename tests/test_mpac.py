@@ -318,3 +318,20 @@ def test_long_update_blocks_show_progress_and_count_every_update(capsys, monkeyp
         model.learn(100, reset_num_timesteps=False)
     assert model._n_updates == 43
     assert model.predict(np.zeros(4, np.float32), deterministic=True)[0].shape == (2,)
+
+
+def test_periodic_target_copies():
+    # Acme's schedule: tau = 1 every 3 updates for the critics; the actor target copied every 2
+    model = tiny(tau=1.0, target_update_interval=3, actor_target_update_interval=2)
+    model.set_logger(configure(None, []))
+    model.learn(60)  # fills the buffer
+
+    def same(online, target) -> bool:
+        return all(th.equal(a, b) for a, b in zip(online.parameters(), target.parameters(), strict=True))
+
+    start = model._n_updates
+    for step in range(1, 7):
+        model.train(1, 32)
+        count = start + step
+        assert same(model.critic, model.critic_target) == (count % 3 == 0), count
+        assert same(model.actor, model.actor_target) == (count % 2 == 0), count

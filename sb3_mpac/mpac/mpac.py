@@ -416,7 +416,6 @@ class MPAC(OffPolicyAlgorithm):
         self._progress_bar: ProgressBarCallback | None = None
         #: Saved with the model: load() checks that a zip is read by the class that wrote it
         self.algorithm_name = type(self).__name__
-        self._updates_since_target = 0
         self.ep_cost_buffer: deque | None = None
         self._ep_cost_running: np.ndarray | None = None
         # Resolved at construction when an env is given; restored from the zip on load
@@ -685,9 +684,8 @@ class MPAC(OffPolicyAlgorithm):
                 stats = self._update(data, noise)
             total = stats[:n_stats] if total is None else total + stats[:n_stats]
             guards.append(stats)
-            self._updates_since_target += 1
-            self._periodic_target_updates(self._updates_since_target)
             self._n_updates += 1  # counted per update: an interrupted block leaves the true count
+            self._periodic_target_updates(self._n_updates)
             progress.step()
         progress.close()
         if total is None:
