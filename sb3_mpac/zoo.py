@@ -91,6 +91,22 @@ def hyperparams_file(algo: str) -> Path:
     return path
 
 
+def has_flag(argv: Sequence[str], names: tuple[str, ...]) -> bool:
+    """Whether a command line gives any of the flags ``names`` (as ``name value`` or ``name=value``)."""
+    return any(arg in names or any(arg.startswith(f"{n}=") for n in names) for arg in argv)
+
+
+def flag_value(argv: Sequence[str], names: tuple[str, ...]) -> str | None:
+    """The value of the first of the flags ``names`` on a command line (``None`` if absent)."""
+    for i, arg in enumerate(argv):
+        for name in names:
+            if arg == name and i + 1 < len(argv):
+                return argv[i + 1]
+            if arg.startswith(f"{name}="):
+                return arg.split("=", 1)[1]
+    return None
+
+
 def run_zoo(entry: Callable[[], object], argv: Sequence[str], prog: str) -> int:
     """
     Run a Zoo entry point (``rl_zoo3.train.train``, ``rl_zoo3.enjoy.enjoy``), which parse

@@ -28,19 +28,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
-
-def _flag_value(argv: list[str], names: tuple[str, ...]) -> str | None:
-    for i, arg in enumerate(argv):
-        for name in names:
-            if arg == name and i + 1 < len(argv):
-                return argv[i + 1]
-            if arg.startswith(f"{name}="):
-                return arg.split("=", 1)[1]
-    return None
-
-
-def _has_flag(argv: list[str], names: tuple[str, ...]) -> bool:
-    return any(arg in names or any(arg.startswith(f"{n}=") for n in names) for arg in argv)
+from sb3_mpac.zoo import flag_value, has_flag
 
 
 def _without_flag(argv: list[str], name: str) -> list[str]:
@@ -110,19 +98,19 @@ def pick_latest_run(argv: list[str]) -> list[str]:
     """
     from sb3_mpac.zoo import latest_run_with_model, model_file_name
 
-    exp_id = _flag_value(argv, ("--exp-id",))
-    folder = _flag_value(argv, ("-f", "--folder"))
-    algo, env_id = _flag_value(argv, ("--algo",)), _flag_value(argv, ("--env",))
+    exp_id = flag_value(argv, ("--exp-id",))
+    folder = flag_value(argv, ("-f", "--folder"))
+    algo, env_id = flag_value(argv, ("--algo",)), flag_value(argv, ("--env",))
     if (exp_id is not None and exp_id != "0") or None in (folder, algo, env_id):
         return argv
     if "rl-trained-agents" in folder:  # the Zoo downloads from the hub there
         return argv
-    checkpoint = _flag_value(argv, ("--load-checkpoint",))
+    checkpoint = flag_value(argv, ("--load-checkpoint",))
     model_file = model_file_name(
         env_id,
-        load_best=_has_flag(argv, ("--load-best",)),
+        load_best=has_flag(argv, ("--load-best",)),
         load_checkpoint=int(checkpoint) if checkpoint is not None else None,
-        load_last_checkpoint=_has_flag(argv, ("--load-last-checkpoint",)),
+        load_last_checkpoint=has_flag(argv, ("--load-last-checkpoint",)),
     )
     number, skipped = latest_run_with_model(folder, algo, env_id, model_file)
     if skipped:
@@ -144,17 +132,17 @@ def main(argv: list[str] | None = None) -> int:
     from sb3_mpac.zoo import run_zoo
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    if not _has_flag(argv, ("-f", "--folder")):
+    if not has_flag(argv, ("-f", "--folder")):
         argv += ["-f", "logs"]
-    if not _has_flag(argv, ("--gym-packages",)):
+    if not has_flag(argv, ("--gym-packages",)):
         argv += ["--gym-packages", "sb3_mpac"]
-    env_id = _flag_value(argv, ("--env",))
+    env_id = flag_value(argv, ("--env",))
     if _sb3_mpac_env(env_id) and "--no-render" not in argv:
-        algo = _flag_value(argv, ("--algo",)) or "mpac"
+        algo = flag_value(argv, ("--algo",)) or "mpac"
         print(
             f"Running without rendering: {env_id} has no on-screen ('human') rendering. To watch the agent, "
             f"write a video: python scripts/record_video.py --algo {algo} --env {env_id} "
-            f"-f {_flag_value(argv, ('-f', '--folder'))}"
+            f"-f {flag_value(argv, ('-f', '--folder'))}"
         )
         argv.append("--no-render")
     try:
@@ -163,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
 
-    verbose = int(_flag_value(argv, ("--verbose",)) or 1)
+    verbose = int(flag_value(argv, ("--verbose",)) or 1)
     make_env = rl_zoo3.enjoy.create_test_env
 
     def create_test_env(*args: Any, **kwargs: Any) -> VecEnv:

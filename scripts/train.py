@@ -42,26 +42,14 @@ import re
 import sys
 from pathlib import Path
 
+from sb3_mpac.zoo import flag_value, has_flag
+
 #: Table 2 defaults applied to sb3_mpac algos when the flag is not on the command line
 PAPER_DEFAULTS: tuple[tuple[tuple[str, ...], str], ...] = (
     (("--eval-freq",), "10000"),
     (("--eval-episodes",), "3"),
     (("--save-freq",), "50000"),
 )
-
-
-def _has_flag(argv: list[str], names: tuple[str, ...]) -> bool:
-    return any(arg in names or any(arg.startswith(f"{n}=") for n in names) for arg in argv)
-
-
-def _flag_value(argv: list[str], names: tuple[str, ...]) -> str | None:
-    for i, arg in enumerate(argv):
-        for name in names:
-            if arg == name and i + 1 < len(argv):
-                return argv[i + 1]
-            if arg.startswith(f"{name}="):
-                return arg.split("=", 1)[1]
-    return None
 
 
 def check_env_id(env_id: str) -> None:
@@ -101,21 +89,21 @@ def zoo_argv(argv: list[str], with_paper_defaults: bool = True) -> list[str]:
     from sb3_mpac.zoo import ZOO_ALGO_NAMES, hyperparams_file
 
     argv = list(argv)
-    algo = _flag_value(argv, ("--algo",))
-    env_id = _flag_value(argv, ("--env",))
+    algo = flag_value(argv, ("--algo",))
+    env_id = flag_value(argv, ("--env",))
     if env_id is not None:
         check_env_id(env_id)
     if algo in ZOO_ALGO_NAMES:
-        if not _has_flag(argv, ("-conf", "--conf-file")):
+        if not has_flag(argv, ("-conf", "--conf-file")):
             path = hyperparams_file(algo)
             if env_id is not None:
                 check_hyperparams(path, env_id)
             argv += ["-conf", str(path)]
         if with_paper_defaults:
             for names, value in PAPER_DEFAULTS:
-                if not _has_flag(argv, names):
+                if not has_flag(argv, names):
                     argv += [names[0], value]
-    if not _has_flag(argv, ("--gym-packages",)):
+    if not has_flag(argv, ("--gym-packages",)):
         argv += ["--gym-packages", "sb3_mpac"]
     return argv
 
