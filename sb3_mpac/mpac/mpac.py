@@ -77,8 +77,7 @@ class _BlockProgress:
     def __init__(self, model: "MPAC", n_updates: int):
         self.model, self.total, self.done = model, n_updates, 0
         self.start = self.last = time.monotonic()
-        bar = model._progress_bar
-        self.pbar = getattr(bar, "pbar", None) if bar is not None else None
+        self.pbar = getattr(model._progress_bar, "pbar", None)
 
     def step(self) -> None:
         self.done += 1
@@ -603,11 +602,11 @@ class MPAC(OffPolicyAlgorithm):
                 if vector_range is not None and len(vector_range) == m:
                     ranges[:m] = [tuple(pair) for pair in vector_range]
                     self._bound_sources.update(dict.fromkeys(self.component_names, "vector_reward_range"))
-            elif m == 1 and self._env_attr("reward_range") is not None:
-                ranges[0] = tuple(self._env_attr("reward_range"))
+            elif m == 1 and (reward_range := self._env_attr("reward_range")) is not None:
+                ranges[0] = tuple(reward_range)
                 self._bound_sources[self.component_names[0]] = "reward_range"
-            if self._env_attr("cost_range") is not None:
-                ranges[m] = tuple(self._env_attr("cost_range"))
+            if (cost_range := self._env_attr("cost_range")) is not None:
+                ranges[m] = tuple(cost_range)
                 self._bound_sources["cost"] = "cost_range"
         return target_bounds(ranges, self.gamma, self.q_bound_tolerance)
 
@@ -671,7 +670,7 @@ class MPAC(OffPolicyAlgorithm):
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
         self._refresh_value_scale()
-        total, guards = None, []
+        block: list[th.Tensor] = []  # every update's statistics (the guard's entries last)
         n_stats, first = len(self._stat_names), self._n_updates
         progress = _BlockProgress(self, gradient_steps)
         for _ in range(gradient_steps):
@@ -682,17 +681,17 @@ class MPAC(OffPolicyAlgorithm):
                 stats = self._captured_update(*self._as_tensors(data), *noise)
             else:
                 stats = self._update(data, noise)
-            total = stats[:n_stats] if total is None else total + stats[:n_stats]
-            guards.append(stats)
+            block.append(stats)
             self._n_updates += 1  # counted per update: an interrupted block leaves the true count
             self._periodic_target_updates(self._n_updates)
             progress.step()
         progress.close()
-        if total is None:
+        if not block:
             return
         # The only host synchronisation of train(): one copy of the statistics and the guard's verdict
-        verdict = divergence_verdict(th.stack(guards), n_stats, self._target_bounds)
-        values = th.cat([total / gradient_steps, verdict]).tolist()
+        stacked = th.stack(block)
+        verdict = divergence_verdict(stacked, n_stats, self._target_bounds)
+        values = th.cat([stacked[:, :n_stats].mean(dim=0), verdict]).tolist()
         bad_update = int(values[n_stats])
         if bad_update >= 0:
             self._n_updates = first + bad_update
