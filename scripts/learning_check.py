@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import yaml
 
@@ -75,16 +76,7 @@ COMMON = dict(batch_size=256, policy_kwargs=dict(net_arch=[64, 64]))
 METHOD_ARGS = {"crpo": dict(cost_limit=0.0)}
 
 
-def make_env(task: Task):
-    import gymnasium as gym
-
-    import sb3_mpac  # noqa: F401  (registers the envs)
-
-    env = gym.make(task.env_id)
-    return MinusCost(env) if task.reward_is_minus_cost else env
-
-
-class _MinusCostBase:
+class MinusCost(gym.Wrapper):
     """Reward = -info["cost"] (the task's own reward is dropped)."""
 
     reward_range = (-1.0, 0.0)
@@ -94,10 +86,11 @@ class _MinusCostBase:
         return obs, -float(info["cost"]), terminated, truncated, info
 
 
-def MinusCost(env):  # noqa: N802  (a wrapper class made on first use: gymnasium is imported lazily)
-    import gymnasium as gym
+def make_env(task: Task) -> gym.Env:
+    import sb3_mpac  # noqa: F401  (registers the envs)
 
-    return type("MinusCost", (_MinusCostBase, gym.Wrapper), {})(env)
+    env = gym.make(task.env_id)
+    return MinusCost(env) if task.reward_is_minus_cost else env
 
 
 def evaluate(model, env, n_episodes: int) -> tuple[float, float]:
