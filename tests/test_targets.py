@@ -169,3 +169,28 @@ def test_q_means_are_logged_per_head(tmp_path):
     model.logger.dump(model.num_timesteps)
     header = (tmp_path / "progress.csv").read_text().splitlines()[0].split(",")
     assert {"train/q_reward_mean", "train/q_cost_mean"} <= set(header)
+
+
+@pytest.mark.parametrize("clip", [True, False])
+def test_td_targets_are_clipped_to_what_the_rewards_allow(clip):
+    # A target cost head that says 150 everywhere: above 1 / (1 - gamma) = 100, inside the guard's
+    # tolerance. The guard sees the raw targets; the loss uses them clipped to [0, 100] (clip) or raw.
+    model = MPAC("MlpPolicy", SafePointMassEnv(), **{**TINY, "clip_td_targets": clip})
+    model.learn(60)
+    set_cost_output(model, 150.0)
+    np.random.seed(3)  # noqa: NPY002 (SB3's replay buffer samples with the global numpy RNG)
+    data = model.replay_buffer.sample(32)
+    obs = model.policy.obs_features(data.observations)
+    next_obs = model.policy.obs_features(data.next_observations)
+    noise = model._draw_noise(32)
+    with th.no_grad():
+        raw = model._td_targets(obs, data, next_obs, noise)
+        q = model.critic.heads(obs, data.actions)  # (H, n_critics, B), before the step
+    low, high = (th.tensor(b).view(-1, 1) for b in target_bounds([(0.0, 1.0)] * 3, model.gamma, 0.0))
+    assert raw[-1].min() > high[-1]  # every cost target overshoots
+    expected = raw.clamp(low, high) if clip else raw
+    scale = model.critic.output_scale.view(q.shape[0], q.shape[1], 1)
+    expected_losses = 0.5 * ((q - expected.unsqueeze(1)) / scale).pow(2).mean(dim=2).sum(dim=1)
+    losses, _, guard_range = model._critic_step(obs, data, next_obs, noise)
+    th.testing.assert_close(losses, expected_losses)
+    th.testing.assert_close(guard_range, th.cat([raw.amin(dim=1), raw.amax(dim=1)]))

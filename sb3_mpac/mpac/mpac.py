@@ -261,6 +261,12 @@ class MPAC(OffPolicyAlgorithm):
         ranges come from the env's ``reward_range`` (scalar reward), ``vector_reward_range`` (one pair per
         component) and ``cost_range`` attributes where it declares them (the RWRL and toy envs do);
         ``None`` keeps only the non-finite check
+    :param clip_td_targets: Clip each head's TD targets to the interval its declared rewards allow (the
+        guard's interval without tolerance: for costs in [0, 1] and gamma 0.99, [0, 100]). The true values
+        lie in it, so the clip can only bring a target closer to them; it stops an overestimate (the
+        cost head's twin maximum, its CVaR) from compounding through gamma. Neither the paper nor the
+        MPO / RAMU references clip; heads without a declared range are never clipped. The guard checks
+        the targets before the clip
     :param cuda_graph: Capture one gradient update in a CUDA graph and replay it
         (``sb3_mpac.common.graphs``): needs a CUDA device and a constant learning rate; the
         optimizers become ``capturable``. Same computation as eager updates. Python numbers are
@@ -336,6 +342,7 @@ class MPAC(OffPolicyAlgorithm):
         actor_target_update_interval: int | None = None,
         normalize_values: bool = True,
         q_bound_tolerance: float | None = 1.0,
+        clip_td_targets: bool = True,
         cuda_graph: bool = False,
         replay_buffer_kwargs: dict[str, Any] | None = None,
         optimize_memory_usage: bool = False,
@@ -403,6 +410,7 @@ class MPAC(OffPolicyAlgorithm):
         self.robust = robust
         self.lagrangian_lr = lagrangian_lr
         self.q_bound_tolerance = q_bound_tolerance
+        self.clip_td_targets = clip_td_targets
         self.normalize_values = normalize_values
         # Running statistics of the returns (normalize_values); saved, and kept when a model is loaded
         self._value_scale: ValueScale | None = None
@@ -583,15 +591,20 @@ class MPAC(OffPolicyAlgorithm):
             weights = self.fixed_weights if self.fixed_weights is not None else [1.0] * m
             self._fixed_phi = fixed_weights(weights, m, device=device)
         self.cost_budget = discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
-        self._target_bounds = th.tensor(self._value_bounds(), device=device)
+        ranges = self._declared_ranges()
+        self._target_bounds = th.tensor(target_bounds(ranges, self.gamma, self.q_bound_tolerance), device=device)
+        # The interval the rewards allow, no tolerance (infinite where no range is declared)
+        self._clip_bounds = None
+        if self.clip_td_targets:
+            self._clip_bounds = th.tensor(target_bounds(ranges, self.gamma, 0.0), device=device).unsqueeze(2)
         if self.normalize_values and self._value_scale is None:
             self._value_scale = ValueScale(m + 1)
         self._value_scale_pos = 0
         self._stat_names = self._make_stat_names()
         self._configure_capture()
 
-    def _value_bounds(self) -> tuple[list[float], list[float]]:
-        """Per head, the interval its TD targets may span (``q_bound_tolerance``); see ``common.guard``."""
+    def _declared_ranges(self) -> list[tuple[float, float] | None]:
+        """Per head, the per-step range of its reward (or cost) the env declares, ``None`` if unknown."""
         assert self.component_names is not None
         m = len(self.component_names)
         ranges: list[tuple[float, float] | None] = [None] * (m + 1)
@@ -608,7 +621,7 @@ class MPAC(OffPolicyAlgorithm):
             if (cost_range := self._env_attr("cost_range")) is not None:
                 ranges[m] = tuple(cost_range)
                 self._bound_sources["cost"] = "cost_range"
-        return target_bounds(ranges, self.gamma, self.q_bound_tolerance)
+        return ranges
 
     def _optimizers(self) -> list[th.optim.Optimizer]:
         return [self.actor.optimizer, self.critic.optimizer, self.dual_optimizer, self.lagrange_optimizer]
@@ -859,6 +872,9 @@ class MPAC(OffPolicyAlgorithm):
         """
         with th.no_grad(), record_function("mpac/targets"):
             targets = self._td_targets(obs, data, next_obs, noise)
+            target_range = th.cat([targets.amin(dim=1), targets.amax(dim=1)])  # (what the guard checks)
+            if self._clip_bounds is not None:
+                targets = targets.clamp(self._clip_bounds[0], self._clip_bounds[1])
         with record_function("mpac/critic_step"):
             q = self.critic.heads(obs, data.actions)  # (H, n_critics, B)
             # In the heads' own units (normalize_values; the scales are 1 otherwise)
@@ -870,7 +886,6 @@ class MPAC(OffPolicyAlgorithm):
             if self.max_grad_norm is not None:
                 th.nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm, foreach=True)
             self.critic.optimizer.step()
-        target_range = th.cat([targets.amin(dim=1), targets.amax(dim=1)])
         return head_losses.detach(), q_means, target_range
 
     def _component_weights(self, obs: th.Tensor) -> th.Tensor:
@@ -1078,6 +1093,7 @@ class MPAC(OffPolicyAlgorithm):
             "_stat_names",
             "_target_bounds",
             "_bound_sources",
+            "_clip_bounds",
             "_kl_bounds",
             "_value_scale_pos",
             "_captured_update",
