@@ -592,7 +592,8 @@ class MPAC(OffPolicyAlgorithm):
             self._fixed_phi = fixed_weights(weights, m, device=device)
         self.cost_budget = discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
         ranges = self._declared_ranges()
-        self._target_bounds = th.tensor(target_bounds(ranges, self.gamma, self.q_bound_tolerance), device=device)
+        guard_bounds = target_bounds(ranges, self.gamma, self.q_bound_tolerance)
+        self._target_bounds = th.tensor(guard_bounds, device=device)
         # The interval the rewards allow, no tolerance (infinite where no range is declared)
         self._clip_bounds = None
         if self.clip_td_targets:
