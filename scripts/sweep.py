@@ -13,7 +13,7 @@ without starting anything, so a rerun only does what is missing. Each job writes
 to ``<log folder>/sweep_logs/<algo>_<env>_seed<S>.log``; a failed job is reported with that
 path and the others go on (exit code 1 at the end if any failed).
 
-Locally, jobs run as subprocesses, ``--n-jobs`` at a time (default: the number of cores).
+The jobs run through :mod:`sb3_mpac.jobs`. Locally, jobs run as subprocesses, ``--n-jobs`` at a time (default: the number of cores).
 With ``--backend ray`` each job becomes a Ray task (``num_cpus=1``) on the cluster at
 ``--address``; the workers must see the same repository path and log/result folders (a
 shared file system), as the jobs read and write them directly.
@@ -22,17 +22,15 @@ shared file system), as the jobs read and write them directly.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import os
 import shlex
-import subprocess
 import sys
-import time
-from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from sb3_mpac.jobs import ProcessJob, init_ray, load_script, run_jobs
 
 SCRIPTS = Path(__file__).resolve().parent
 
@@ -120,11 +118,7 @@ def make_jobs(args: argparse.Namespace) -> list[Job]:
 
 
 def _load_script(name: str) -> Any:
-    spec = importlib.util.spec_from_file_location(f"_sb3_mpac_{name}_script", SCRIPTS / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_script(SCRIPTS / f"{name}.py")
 
 
 def _run_job_here(spec: dict[str, list[str] | None]) -> int:
@@ -177,74 +171,24 @@ def job_state(job: Job, log_folder: str, out_dir: str) -> tuple[bool, bool]:
     return True, missing == 0
 
 
-def run_job(job: Job, trained: bool) -> tuple[int, float]:
+def process_job(job: Job, trained: bool) -> ProcessJob:
     """
-    Run a job (train only when not ``trained``, then evaluate) in one fresh Python process,
-    its output appended to the job's log.
-
-    :return: ``(exit code, seconds)``
+    The process of a job (train only when not ``trained``, then evaluate, in one fresh Python
+    process), its output appended to the job's log.
     """
-    start = time.time()
-    Path(job.log_path).parent.mkdir(parents=True, exist_ok=True)
-    env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     spec = {"train": None if trained else list(job.train_args), "evaluate": list(job.eval_args)}
-    with open(job.log_path, "a") as log:
-        for cmd in job.commands(trained):
-            log.write(f"$ {shlex.join(cmd)}\n")
-        log.flush()
-        cmd = [sys.executable, str(SCRIPTS / "sweep.py"), "--run-job", json.dumps(spec)]
-        rc = subprocess.call(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=os.getcwd())
-        if rc != 0:
-            log.write(f"\n[sweep] job failed with exit code {rc}\n")
-    return rc, time.time() - start
-
-
-def _run_local(todo: list[tuple[Job, bool]], n_jobs: int) -> dict[Job, tuple[int, float]]:
-    results = {}
-    with ThreadPoolExecutor(max_workers=max(1, min(n_jobs, len(todo)))) as pool:
-        futures = {pool.submit(run_job, job, trained): job for job, trained in todo}
-        for future in as_completed(futures):
-            job = futures[future]
-            results[job] = future.result()
-            _announce(job, *results[job])
-    return results
-
-
-def _run_ray(todo: list[tuple[Job, bool]], address: str | None) -> dict[Job, tuple[int, float]]:
-    try:
-        import ray
-    except ImportError as e:
-        raise ImportError(
-            "--backend ray needs Ray, an optional extra: pip install 'sb3_mpac[ray]' "
-            "(or pip install 'ray[default]')"
-        ) from e
-    ray.init(address=address, ignore_reinit_error=True)
-    remote = ray.remote(num_cpus=1)(run_job)
-    refs = {remote.remote(job, trained): job for job, trained in todo}
-    results = {}
-    pending = list(refs)
-    while pending:
-        done, pending = ray.wait(pending, num_returns=1)
-        job = refs[done[0]]
-        try:
-            results[job] = ray.get(done[0])
-        except Exception as e:  # a worker that died is a failed job, not a failed sweep
-            Path(job.log_path).parent.mkdir(parents=True, exist_ok=True)
-            with open(job.log_path, "a") as log:
-                log.write(f"\n[sweep] ray task failed: {e!r}\n")
-            results[job] = (1, 0.0)
-        _announce(job, *results[job])
-    return results
-
-
-def _announce(job: Job, rc: int, seconds: float) -> None:
-    status = "done" if rc == 0 else f"FAILED (exit {rc}), see {job.log_path}"
-    print(f"[{status}] {job.name} in {seconds:.0f}s", flush=True)
+    return ProcessJob(
+        name=job.name,
+        argv=(str(SCRIPTS / "sweep.py"), "--run-job", json.dumps(spec)),
+        log_path=job.log_path,
+        cwd=os.getcwd(),
+        header=tuple(f"$ {shlex.join(cmd)}" for cmd in job.commands(trained)),
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv[:1] == ["--run-job"]:  # inside one job's process (see run_job)
+    if argv[:1] == ["--run-job"]:  # inside one job's process (see process_job)
         return _run_job_here(json.loads(argv[1]))
     args = build_parser().parse_args(argv)
     import gymnasium as gym
@@ -276,14 +220,15 @@ def main(argv: list[str] | None = None) -> int:
         f"{len(jobs)} jobs, {len(jobs) - len(todo)} finished already, {len(todo)} to run ({args.backend})",
         flush=True,
     )
-    if args.backend == "ray":
+    processes = [process_job(job, trained) for job, trained in todo]
+    if args.backend == "ray" and processes:
         try:
-            results = _run_ray(todo, args.address)
+            init_ray(args.address)
         except ImportError as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
-    else:
-        results = _run_local(todo, args.n_jobs)
+    codes = run_jobs(processes, args.backend, args.n_jobs)
+    results = {job: code for (job, _), code in zip(todo, codes, strict=True)}
     failed = [job for job, (rc, _) in results.items() if rc != 0]
     n_ok = len(results) - len(failed)
     print(f"\n{n_ok} jobs succeeded, {len(failed)} failed, {len(jobs) - len(todo)} skipped")

@@ -79,9 +79,8 @@ def test_bad_input(tmp_path, capsys):
     assert "--train-args must not set" in capsys.readouterr().err
 
 
-def test_ray_backend_without_ray_is_a_clear_error(tmp_path, capsys):
-    if importlib.util.find_spec("ray") is not None:
-        pytest.skip("ray is installed")
+def test_ray_backend_without_ray_is_a_clear_error(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` fails as if it were not installed
     sweep = load_sweep()
     argv = [
         "--algos",
