@@ -182,6 +182,8 @@ class NoRisksVectorReward(gym.Wrapper):
         (dict(weighting="fixed", fixed_weights=[-1.0, 2.0]), "Fixed weights"),
         (dict(n_perturbations=0), "n_perturbations"),
         (dict(use_vector_reward=False, reward_risks=["cvar_0.5", "cvar_0.3"]), "2 entries"),
+        (dict(max_grad_norm=0.0), "max_grad_norm"),
+        (dict(critic_max_grad_norm=-1.0), "critic_max_grad_norm"),
     ],
 )
 def test_bad_arguments(kwargs, match):
@@ -335,3 +337,25 @@ def test_periodic_target_copies():
         count = start + step
         assert same(model.critic, model.critic_target) == (count % 3 == 0), count
         assert same(model.actor, model.actor_target) == (count % 2 == 0), count
+
+
+@pytest.mark.parametrize("actor_norm, critic_norm", [(0.5, None), (None, 2.0), (None, None)])
+def test_gradient_clipping_of_actor_and_critic(monkeypatch, actor_norm, critic_norm):
+    # max_grad_norm clips the actor's gradient only (the RAMU reference's policy-gradient clip);
+    # critic_max_grad_norm the critics'
+    model = tiny(max_grad_norm=actor_norm, critic_max_grad_norm=critic_norm)
+    model.learn(60)
+    clipped = []
+    clip = th.nn.utils.clip_grad_norm_
+
+    def spy(parameters, max_norm, **kwargs):
+        parameters = list(parameters)
+        clipped.append((max_norm, {id(p) for p in parameters}))
+        return clip(parameters, max_norm, **kwargs)
+
+    monkeypatch.setattr(th.nn.utils, "clip_grad_norm_", spy)
+    model.train(2, 32)
+    actor = {id(p) for p in model.actor.parameters()}
+    critic = {id(p) for p in model.critic.parameters()}
+    expected = [(norm, group) for norm, group in ((critic_norm, critic), (actor_norm, actor)) if norm]
+    assert clipped == expected * 2  # per update: the critic step, then the M-step

@@ -225,8 +225,11 @@ class MPAC(OffPolicyAlgorithm):
     :param init_dual_kl_std: Initial value of the M-step std-KL dual
     :param init_temperature: Initial E-step temperatures (warm start of the first solve)
     :param dual_lr: Adam learning rate of the M-step KL duals
-    :param max_grad_norm: Clip the global gradient norm of the actor's and of the critic's update
-        (separately) to this value; ``None``: no clipping
+    :param max_grad_norm: Clip the global norm of the actor's (M-step) gradient to this value, as the
+        RAMU reference does (its ``max_grad_norm``, 0.5, clips the policy gradient only; the paper is
+        silent); ``None``: no clipping
+    :param critic_max_grad_norm: The same for the critics' gradient (``None``, the RAMU reference:
+        no clipping)
     :param influence_tau: Softmax temperature tau of the influence weights (Eq. 10)
     :param influence_iters: Fixed-point steps of the influence weights per update
     :param safety: ``"crpo"`` (switch the E-step to minimizing cost while the estimate exceeds the
@@ -326,6 +329,7 @@ class MPAC(OffPolicyAlgorithm):
         init_temperature: float = 1.0,
         dual_lr: float = 0.01,
         max_grad_norm: float | None = None,
+        critic_max_grad_norm: float | None = None,
         influence_tau: float = 0.1,
         influence_iters: int = 1,
         safety: str | None = "crpo",
@@ -397,6 +401,7 @@ class MPAC(OffPolicyAlgorithm):
         self.init_temperature = init_temperature
         self.dual_lr = dual_lr
         self.max_grad_norm = max_grad_norm
+        self.critic_max_grad_norm = critic_max_grad_norm
         self.influence_tau = influence_tau
         self.influence_iters = influence_iters
         self.safety = safety
@@ -461,8 +466,9 @@ class MPAC(OffPolicyAlgorithm):
             positive(name, getattr(self, name))
         for name in ("init_dual_kl_mean", "init_dual_kl_std", "init_temperature"):
             positive(name, getattr(self, name))
-        if self.max_grad_norm is not None:
-            positive("max_grad_norm", self.max_grad_norm)
+        for name in ("max_grad_norm", "critic_max_grad_norm"):
+            if getattr(self, name) is not None:
+                positive(name, getattr(self, name))
         for name in ("shared_target_noise", "clip_critic_actions", "kl_per_dim_total", "normalize_values"):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
@@ -884,8 +890,8 @@ class MPAC(OffPolicyAlgorithm):
             q_means = q.detach().mean(dim=(1, 2))
             self.critic.optimizer.zero_grad(set_to_none=True)
             head_losses.sum().backward()
-            if self.max_grad_norm is not None:
-                th.nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm, foreach=True)
+            if self.critic_max_grad_norm is not None:
+                th.nn.utils.clip_grad_norm_(self.critic.parameters(), self.critic_max_grad_norm, foreach=True)
             self.critic.optimizer.step()
         return head_losses.detach(), q_means, target_range
 
