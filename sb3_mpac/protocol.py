@@ -1,0 +1,802 @@
+"""Experiment protocols: one YAML file per scale of the paper's experiment (``protocols/*.yml``).
+
+A protocol names the tasks, the methods, the seeds, the training length, the hyperparameters every
+method shares, and the evaluation grid; :func:`load_protocol` reads and checks it, and
+:meth:`Protocol.jobs` turns it into one :class:`ProtocolJob` per (method, task, seed), which
+``scripts/reproduce.py`` trains through the RL Zoo path (``scripts/train.py``), evaluates on the grid
+(``scripts/evaluate.py``) and reports (``scripts/report.py``'s code).
+
+The format (every key but ``tasks``, ``methods``, ``seeds`` and ``n_timesteps`` is optional)::
+
+    name: cpu_cartpole              # default: the file's stem; results go to results/<name>
+    description: one line of text
+    tasks: [CartpoleSwingup-RWRL]   # registered env ids with a Table 4 test range (else give
+                                    # evaluation.parameter and evaluation.range)
+    methods: [mpo, crpo, dr, vdsafe, ramu, mpac]   # Zoo algos of this package
+    seeds: 5                        # 5 means 0..4; or a list of distinct seeds [0, 3, 7]
+    n_timesteps: 100000             # environment steps of every training run
+    shared:                         # hyperparameters given to every method and variant (the Zoo's
+      batch_size: 256               # -params), over zoo_hyperparams/<algo>.yml
+      policy_kwargs: {net_arch: [64, 64]}
+    variants:                       # extra named methods: a base algo + hyperparameter overrides
+      mpac_fixed:                   # the label in the results and the report (lower case, digits, _)
+        algo: mpac
+        hyperparams: {weighting: fixed}
+        seeds: 1                    # default: the protocol's seeds
+    training:                       # Zoo flags of every run (defaults: the paper's, Table 2)
+      eval_freq: 10000              # -1: no evaluation during training
+      eval_episodes: 3
+      save_freq: 50000              # -1: no checkpoints
+      verbose: 1
+      device: auto                  # torch device of training
+      threads: 1                    # torch threads per job (OMP_NUM_THREADS)
+    evaluation:                     # the perturbed grid (defaults: the paper's, Table 4 and Table 2)
+      levels: 21                    # evenly spaced values of the Table 4 range, nominal included
+      episodes: 3                   # deterministic episodes per value
+      cost_limit: 100               # budget B: an episode is safe when its cost <= B
+      eval_seed: 1000               # episode k resets with seed eval_seed + k
+      max_episode_steps: null       # cut episodes (quick checks only)
+      parameter: null               # another physical parameter, with range: [low, high]
+      range: null
+      device: cpu
+    report:                         # rliable report (scripts/report.py's options)
+      reference: mpo                # the method every score is normalized to
+      reps: 2000                    # bootstrap replications
+      seed: 0                       # bootstrap seed
+
+Hyperparameter values are YAML (``robust: false``, ``weighting: fixed``, ``net_arch: [64, 64]``);
+they reach the Zoo as Python literals (``-params robust:False weighting:'fixed'``). Keys must be
+arguments of :class:`sb3_mpac.MPAC` (every method is one) or the Zoo's ``policy``/``normalize``;
+``n_timesteps``, ``seed``, ``env_kwargs``, ``device`` and ``verbose`` have their own places.
+Every problem found is reported at once (:class:`ProtocolError`), each naming the key, the bad
+value and what is valid.
+"""
+
+from __future__ import annotations
+
+import copy
+import functools
+import inspect
+import json
+import math
+import re
+import statistics
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from sb3_mpac.zoo import ZOO_ALGO_NAMES, hyperparams_file
+
+TOP_KEYS: tuple[str, ...] = (
+    "name",
+    "description",
+    "tasks",
+    "methods",
+    "seeds",
+    "n_timesteps",
+    "shared",
+    "variants",
+    "training",
+    "evaluation",
+    "report",
+)
+REQUIRED_KEYS: tuple[str, ...] = ("tasks", "methods", "seeds", "n_timesteps")
+VARIANT_KEYS: tuple[str, ...] = ("algo", "hyperparams", "seeds")
+#: defaults of the sections (the paper's Table 2 evaluation/checkpoint flags, Table 4 grid)
+TRAINING_DEFAULTS: dict[str, Any] = {
+    "eval_freq": 10000,
+    "eval_episodes": 3,
+    "save_freq": 50000,
+    "verbose": 1,
+    "device": "auto",
+    "threads": 1,
+}
+EVALUATION_DEFAULTS: dict[str, Any] = {
+    "levels": 21,
+    "episodes": 3,
+    "cost_limit": 100.0,
+    "eval_seed": 1000,
+    "max_episode_steps": None,
+    "parameter": None,
+    "range": None,
+    "device": "cpu",
+}
+REPORT_DEFAULTS: dict[str, Any] = {"reference": "mpo", "reps": 2000, "seed": 0}
+#: hyperparameter keys with their own place in a protocol
+RESERVED_HYPERPARAMS: dict[str, str] = {
+    "n_timesteps": "set the protocol's top-level n_timesteps",
+    "seed": "set the protocol's seeds",
+    "env_kwargs": "the env options come from zoo_hyperparams (Domain Randomization's live there)",
+    "device": "set training.device",
+    "verbose": "set training.verbose",
+    "tensorboard_log": "pass the Zoo's --tensorboard-log instead",
+}
+#: Zoo-level hyperparameters (not arguments of the algorithm class) a protocol may set
+ZOO_HYPERPARAMS: tuple[str, ...] = ("policy", "normalize", "n_envs", "monitor_kwargs")
+_LABEL = re.compile(r"[a-z][a-z0-9_]*")
+
+
+class ProtocolError(ValueError):
+    """A protocol file that cannot be run; the message lists every problem found."""
+
+
+def _valid_hyperparams() -> list[str]:
+    from sb3_mpac.mpac.mpac import MPAC
+
+    skip = {"self", "policy", "env", "_init_setup_model"}
+    names = [n for n in inspect.signature(MPAC.__init__).parameters if n not in skip]
+    return sorted({*names, *ZOO_HYPERPARAMS} - set(RESERVED_HYPERPARAMS))
+
+
+def python_literal(value: Any) -> str:
+    """A YAML value as the Python literal the Zoo's ``-params`` evaluates (``repr``)."""
+    return repr(value)
+
+
+@dataclass(frozen=True)
+class Method:
+    """
+    A method of the protocol: a label, the Zoo algo behind it, its own hyperparameters, its seeds.
+
+    :param label: name in the results and the report (``mpac``, ``mpac_fixed``, ...)
+    :param algo: Zoo algo (one of :data:`sb3_mpac.zoo.ZOO_ALGO_NAMES`)
+    :param hyperparams: overrides of this method beyond the shared ones (variants only)
+    :param seeds: training seeds
+    """
+
+    label: str
+    algo: str
+    hyperparams: dict[str, Any] = field(default_factory=dict, hash=False)
+    seeds: tuple[int, ...] = ()
+
+
+@dataclass(frozen=True)
+class ProtocolJob:
+    """
+    One (method, task, seed) of a protocol: train, then evaluate on the grid.
+
+    :param protocol: the protocol's name
+    :param label: the method label (CSV ``algo`` column)
+    :param algo: the Zoo algo
+    :param env_id: the task
+    :param seed: the training seed
+    :param n_timesteps: environment steps of training
+    :param hyperparams: shared hyperparameters updated with the method's own (the Zoo's ``-params``)
+    :param training: the protocol's ``training`` section (with defaults)
+    :param evaluation: the protocol's ``evaluation`` section (with defaults)
+    """
+
+    protocol: str
+    label: str
+    algo: str
+    env_id: str
+    seed: int
+    n_timesteps: int
+    hyperparams: dict[str, Any] = field(hash=False)
+    training: dict[str, Any] = field(hash=False)
+    evaluation: dict[str, Any] = field(hash=False)
+
+    @property
+    def key(self) -> str:
+        """File-name id: ``<label>_<env>_seed<S>``."""
+        return f"{self.label}_{self.env_id}_seed{self.seed}"
+
+    @property
+    def name(self) -> str:
+        """How messages name the job: ``<label>/<env>/seed <S>``."""
+        return f"{self.label}/{self.env_id}/seed {self.seed}"
+
+    def train_settings(self) -> dict[str, Any]:
+        """What makes the trained model (compared before a trained model is reused)."""
+        return _json_normal(
+            {
+                "algo": self.algo,
+                "env": self.env_id,
+                "seed": self.seed,
+                "n_timesteps": self.n_timesteps,
+                "hyperparams": self.hyperparams,
+                "training": {k: v for k, v in self.training.items() if k != "verbose"},
+            }
+        )
+
+    def settings(self) -> dict[str, Any]:
+        """What makes the job's episode rows (compared before finished results are kept)."""
+        evaluation = {k: v for k, v in self.evaluation.items() if k != "device"}
+        return _json_normal({"label": self.label, **self.train_settings(), "evaluation": evaluation})
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able form (the job's process gets it on its command line)."""
+        return _json_normal(
+            {
+                "protocol": self.protocol,
+                "label": self.label,
+                "algo": self.algo,
+                "env_id": self.env_id,
+                "seed": self.seed,
+                "n_timesteps": self.n_timesteps,
+                "hyperparams": self.hyperparams,
+                "training": self.training,
+                "evaluation": self.evaluation,
+            }
+        )
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ProtocolJob:
+        """The job of :meth:`to_dict`."""
+        return cls(**data)
+
+    def train_argv(self, log_folder: str | Path) -> list[str]:
+        """
+        The ``scripts/train.py`` command line (the Zoo's), without the program.
+
+        :param log_folder: the job's own Zoo log folder (``-f``)
+        """
+        t = self.training
+        argv = ["--algo", self.algo, "--env", self.env_id, "--seed", str(self.seed), "-f", str(log_folder)]
+        argv += ["-n", str(self.n_timesteps), "--eval-freq", str(t["eval_freq"])]
+        argv += ["--eval-episodes", str(t["eval_episodes"]), "--save-freq", str(t["save_freq"])]
+        argv += ["--verbose", str(t["verbose"]), "--device", str(t["device"])]
+        if self.hyperparams:
+            argv += ["-params", *(f"{k}:{python_literal(v)}" for k, v in self.hyperparams.items())]
+        return argv
+
+    def eval_argv(self, log_folder: str | Path, out_dir: str | Path) -> list[str]:
+        """
+        The ``scripts/evaluate.py`` command line, without the program.
+
+        :param log_folder: the job's Zoo log folder (where its model is)
+        :param out_dir: where evaluate writes ``<label>_<env>.csv``
+        """
+        e = self.evaluation
+        argv = ["-f", str(log_folder), "--algo", self.algo, "--env", self.env_id, "--seeds", str(self.seed)]
+        argv += ["--label", self.label, "-o", str(out_dir), "--levels", str(e["levels"])]
+        argv += ["--episodes", str(e["episodes"]), "--cost-limit", str(e["cost_limit"])]
+        argv += ["--eval-seed", str(e["eval_seed"]), "--device", str(e["device"])]
+        if e["max_episode_steps"] is not None:
+            argv += ["--max-episode-steps", str(e["max_episode_steps"])]
+        if e["parameter"] is not None:
+            argv += ["--parameter", str(e["parameter"]), "--range", *(str(v) for v in e["range"])]
+        return [*argv, "--n-jobs", "1", "--no-progress"]
+
+    def grid(self) -> tuple[str, list[float]]:
+        """The evaluation grid: ``(parameter, values)``."""
+        from sb3_mpac.evaluation.perturbed import perturbation_values
+
+        e = self.evaluation
+        param, values = perturbation_values(self.env_id, e["levels"], e["parameter"], e["range"])
+        return param, [float(v) for v in values]
+
+    def n_episodes(self) -> int:
+        """Episode rows of a finished job."""
+        return len(self.grid()[1]) * int(self.evaluation["episodes"])
+
+    def zoo_hyperparams(self) -> dict[str, Any]:
+        """The hyperparameters the Zoo trains with: ``zoo_hyperparams/<algo>.yml``'s entry, updated."""
+        entry = copy.deepcopy(_zoo_entries(self.algo)[self.env_id])
+        entry.update(copy.deepcopy(self.hyperparams))
+        entry["n_timesteps"] = self.n_timesteps
+        return entry
+
+
+def _json_normal(value: Any) -> Any:
+    """``value`` as it reads back from JSON (tuples become lists), for comparisons."""
+    return json.loads(json.dumps(value))
+
+
+@functools.cache
+def _zoo_entries(algo: str) -> dict[str, Any]:
+    return yaml.safe_load(hyperparams_file(algo).read_text()) or {}
+
+
+@dataclass
+class Protocol:
+    """
+    A checked protocol file (see the module docstring for the format).
+
+    :param path: the file
+    :param name: ``name`` (default: the file's stem)
+    :param description: ``description``
+    :param tasks: env ids
+    :param methods: the methods, then the variants, in file order
+    :param n_timesteps: training steps
+    :param shared: hyperparameters of every method
+    :param training: the ``training`` section with defaults
+    :param evaluation: the ``evaluation`` section with defaults
+    :param report: the ``report`` section with defaults
+    """
+
+    path: Path
+    name: str
+    description: str
+    tasks: list[str]
+    methods: list[Method]
+    n_timesteps: int
+    shared: dict[str, Any]
+    training: dict[str, Any]
+    evaluation: dict[str, Any]
+    report: dict[str, Any]
+
+    def jobs(self) -> list[ProtocolJob]:
+        """One job per (method, task, seed): methods in file order, then tasks, then seeds."""
+        jobs = []
+        for method in self.methods:
+            hyperparams = {**self.shared, **method.hyperparams}
+            for env_id in self.tasks:
+                for seed in method.seeds:
+                    jobs.append(
+                        ProtocolJob(
+                            self.name,
+                            method.label,
+                            method.algo,
+                            env_id,
+                            seed,
+                            self.n_timesteps,
+                            copy.deepcopy(hyperparams),
+                            dict(self.training),
+                            dict(self.evaluation),
+                        )
+                    )
+        return jobs
+
+
+# --------------------------------------------------------------------------- checking
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+class _Checker:
+    """Collects every problem of a protocol file; :meth:`raise_if_any` raises them together."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.problems: list[str] = []
+
+    def add(self, where: str, message: str) -> None:
+        self.problems.append(f"{where}: {message}")
+
+    def raise_if_any(self) -> None:
+        if self.problems:
+            listed = "\n  ".join(self.problems)
+            raise ProtocolError(f"{self.path}: {len(self.problems)} problem(s):\n  {listed}")
+
+    def mapping(self, data: dict[str, Any], key: str) -> dict[str, Any]:
+        value = data.get(key)
+        if value is None:
+            return {}
+        if not isinstance(value, dict):
+            self.add(key, f"must be a mapping (key: value lines), got {value!r}")
+            return {}
+        return value
+
+    def section(self, data: dict[str, Any], key: str, defaults: dict[str, Any]) -> dict[str, Any]:
+        given = self.mapping(data, key)
+        unknown = [k for k in given if k not in defaults]
+        for k in unknown:
+            self.add(f"{key}.{k}", f"unknown key; valid keys of {key}: {', '.join(defaults)}")
+        return {**defaults, **{k: v for k, v in given.items() if k in defaults}}
+
+    def seeds(self, where: str, value: Any) -> tuple[int, ...]:
+        if _is_int(value):
+            if value < 1:
+                self.add(where, f"a number of seeds must be >= 1, got {value}")
+                return ()
+            return tuple(range(value))
+        if isinstance(value, list) and value and all(_is_int(s) and s >= 0 for s in value):
+            if len(set(value)) != len(value):
+                self.add(where, f"seeds must be distinct, got {value}")
+            return tuple(value)
+        self.add(where, f"must be a number of seeds (5 means 0..4) or a list of seeds >= 0, got {value!r}")
+        return ()
+
+    def hyperparams(self, where: str, values: dict[str, Any], valid: Sequence[str]) -> None:
+        for key, value in values.items():
+            if key in RESERVED_HYPERPARAMS:
+                self.add(f"{where}.{key}", f"not a hyperparameter here: {RESERVED_HYPERPARAMS[key]}")
+            elif key not in valid:
+                close = [v for v in valid if key.replace("_", "") in v.replace("_", "")][:3]
+                hint = f" (did you mean {', '.join(close)}?)" if close else ""
+                self.add(
+                    f"{where}.{key}",
+                    f"unknown hyperparameter{hint}; valid: arguments of sb3_mpac.MPAC and the Zoo's "
+                    f"{', '.join(ZOO_HYPERPARAMS)}: {', '.join(valid)}",
+                )
+            elif isinstance(value, str):
+                try:
+                    float(value)
+                except ValueError:
+                    continue
+                self.add(
+                    f"{where}.{key}",
+                    f"{value!r} is a string (YAML reads 3e-4 as text): write a number with a dot, "
+                    f"e.g. {float(value)!r}",
+                )
+
+
+def _check_training(check: _Checker, training: dict[str, Any]) -> None:
+    for key in ("eval_freq", "save_freq"):
+        if not _is_int(training[key]) or training[key] == 0:
+            check.add(f"training.{key}", f"must be a positive integer, or -1 for none; got {training[key]!r}")
+    for key, low in (("eval_episodes", 1), ("verbose", 0), ("threads", 1)):
+        if not _is_int(training[key]) or training[key] < low:
+            check.add(f"training.{key}", f"must be an integer >= {low}, got {training[key]!r}")
+    if not isinstance(training["device"], str):
+        check.add(
+            "training.device", f"must be a torch device name (auto, cpu, cuda), got {training['device']!r}"
+        )
+
+
+def _check_evaluation(check: _Checker, evaluation: dict[str, Any], tasks: Sequence[str]) -> None:
+    for key in ("levels", "episodes"):
+        if not _is_int(evaluation[key]) or evaluation[key] < 1:
+            check.add(f"evaluation.{key}", f"must be an integer >= 1, got {evaluation[key]!r}")
+    if not _is_number(evaluation["cost_limit"]) or evaluation["cost_limit"] < 0:
+        check.add("evaluation.cost_limit", f"must be a number >= 0, got {evaluation['cost_limit']!r}")
+    else:
+        evaluation["cost_limit"] = float(evaluation["cost_limit"])
+    if not _is_int(evaluation["eval_seed"]):
+        check.add("evaluation.eval_seed", f"must be an integer, got {evaluation['eval_seed']!r}")
+    cut = evaluation["max_episode_steps"]
+    if cut is not None and (not _is_int(cut) or cut < 1):
+        check.add("evaluation.max_episode_steps", f"must be an integer >= 1 or null, got {cut!r}")
+    param, value_range = evaluation["parameter"], evaluation["range"]
+    if (param is None) != (value_range is None):
+        check.add(
+            "evaluation",
+            f"give both parameter and range, or neither (the Table 4 range); got parameter={param!r}, "
+            f"range={value_range!r}",
+        )
+        return
+    if value_range is not None:
+        if not (
+            isinstance(value_range, list)
+            and len(value_range) == 2
+            and all(_is_number(v) for v in value_range)
+            and value_range[0] <= value_range[1]
+        ):
+            check.add("evaluation.range", f"must be [low, high] with low <= high, got {value_range!r}")
+            return
+        evaluation["range"] = [float(v) for v in value_range]
+    if not isinstance(evaluation["device"], str):
+        check.add("evaluation.device", f"must be a torch device name, got {evaluation['device']!r}")
+    if check.problems:
+        return
+    from sb3_mpac.envs import RWRL_IDS
+    from sb3_mpac.evaluation.perturbed import perturbation_values
+
+    for task in tasks:
+        try:
+            perturbation_values(task, evaluation["levels"], param, evaluation["range"])
+        except ValueError:
+            check.add(
+                "evaluation",
+                f"task {task!r} has no Table 4 test range (the RWRL tasks have: {', '.join(RWRL_IDS)}); "
+                "give evaluation.parameter and evaluation.range for it (its env must accept perturb_spec)",
+            )
+
+
+def parse_protocol(data: Any, path: str | Path = "<protocol>") -> Protocol:
+    """
+    Check a protocol's parsed YAML and return the :class:`Protocol`.
+
+    :param data: the YAML document
+    :param path: the file it came from (named in the errors; its stem is the default name)
+    :return: the protocol
+    :raises ProtocolError: listing every problem, each with the key, the bad value and what is valid
+    """
+    import gymnasium as gym
+
+    import sb3_mpac  # noqa: F401  (registers the envs)
+
+    path = Path(path)
+    check = _Checker(path)
+    if not isinstance(data, dict):
+        check.add("file", f"must be a YAML mapping with keys {', '.join(TOP_KEYS)}; got {data!r}")
+        check.raise_if_any()
+    for key in data:
+        if key not in TOP_KEYS:
+            check.add(str(key), f"unknown key; valid keys: {', '.join(TOP_KEYS)}")
+    for key in REQUIRED_KEYS:
+        if key not in data:
+            check.add(key, f"missing (required keys: {', '.join(REQUIRED_KEYS)})")
+
+    name = data.get("name", path.stem)
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
+        check.add("name", f"must be a file-name-safe string (letters, digits, _ . -), got {name!r}")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        check.add("description", f"must be text, got {description!r}")
+
+    tasks = data.get("tasks", [])
+    if not isinstance(tasks, list) or not tasks or not all(isinstance(t, str) for t in tasks):
+        check.add("tasks", f"must be a non-empty list of env ids, got {tasks!r}")
+        tasks = []
+    else:
+        from sb3_mpac.envs import RWRL_IDS
+
+        for task in tasks:
+            if task not in gym.envs.registry:
+                check.add("tasks", f"unknown env id {task!r}; the paper's tasks are {', '.join(RWRL_IDS)}")
+        if len(set(tasks)) != len(tasks):
+            check.add("tasks", f"listed twice: {sorted({t for t in tasks if tasks.count(t) > 1})}")
+
+    seeds = check.seeds("seeds", data.get("seeds", 1)) if "seeds" in data else ()
+    n_timesteps = data.get("n_timesteps", 1)
+    if not _is_int(n_timesteps) or n_timesteps < 1:
+        check.add("n_timesteps", f"must be an integer >= 1, got {n_timesteps!r}")
+
+    valid = _valid_hyperparams()
+    shared = check.mapping(data, "shared")
+    check.hyperparams("shared", shared, valid)
+
+    methods: list[Method] = []
+    listed = data.get("methods", [])
+    if not isinstance(listed, list) or not listed or not all(isinstance(m, str) for m in listed):
+        check.add(
+            "methods", f"must be a non-empty list of algos ({', '.join(ZOO_ALGO_NAMES)}), got {listed!r}"
+        )
+        listed = []
+    for algo in listed:
+        if algo not in ZOO_ALGO_NAMES:
+            check.add("methods", f"unknown algo {algo!r}; valid: {', '.join(ZOO_ALGO_NAMES)}")
+        elif algo in [m.label for m in methods]:
+            check.add("methods", f"{algo!r} listed twice")
+        else:
+            methods.append(Method(algo, algo, {}, seeds))
+
+    for label, spec in check.mapping(data, "variants").items():
+        where = f"variants.{label}"
+        if not isinstance(label, str) or not _LABEL.fullmatch(label):
+            check.add(
+                where, "a variant's name must be lower case letters, digits and _, starting with a letter"
+            )
+            continue
+        if label in ZOO_ALGO_NAMES or label in [m.label for m in methods]:
+            check.add(where, f"the name {label!r} is taken by a method; give the variant its own name")
+            continue
+        if not isinstance(spec, dict):
+            check.add(where, f"must be a mapping with keys {', '.join(VARIANT_KEYS)}, got {spec!r}")
+            continue
+        for key in spec:
+            if key not in VARIANT_KEYS:
+                check.add(
+                    f"{where}.{key}", f"unknown key; valid keys of a variant: {', '.join(VARIANT_KEYS)}"
+                )
+        algo = spec.get("algo")
+        if algo not in ZOO_ALGO_NAMES:
+            check.add(f"{where}.algo", f"must be one of {', '.join(ZOO_ALGO_NAMES)}, got {algo!r}")
+            continue
+        hyperparams = spec.get("hyperparams") or {}
+        if not isinstance(hyperparams, dict):
+            check.add(f"{where}.hyperparams", f"must be a mapping, got {hyperparams!r}")
+            hyperparams = {}
+        check.hyperparams(f"{where}.hyperparams", hyperparams, valid)
+        variant_seeds = check.seeds(f"{where}.seeds", spec["seeds"]) if "seeds" in spec else seeds
+        methods.append(Method(label, algo, dict(hyperparams), variant_seeds))
+
+    for method in methods:
+        entries = _zoo_entries(method.algo)
+        for task in tasks:
+            if task in gym.envs.registry and task not in entries:
+                check.add(
+                    "tasks",
+                    f"zoo_hyperparams/{method.algo}.yml has no entry for {task!r} (needed by "
+                    f"{method.label}); it has: {', '.join(entries)}",
+                )
+
+    training = check.section(data, "training", TRAINING_DEFAULTS)
+    _check_training(check, training)
+    evaluation = check.section(data, "evaluation", EVALUATION_DEFAULTS)
+    report = check.section(data, "report", REPORT_DEFAULTS)
+    labels = [m.label for m in methods]
+    if labels and report["reference"] not in labels:
+        check.add(
+            "report.reference",
+            f"{report['reference']!r} is not a method of the protocol (the report normalizes every score "
+            f"to it); methods: {', '.join(labels)}",
+        )
+    for key, low in (("reps", 1), ("seed", 0)):
+        if not _is_int(report[key]) or report[key] < low:
+            check.add(f"report.{key}", f"must be an integer >= {low}, got {report[key]!r}")
+    if tasks and not any(p.startswith("evaluation") for p in check.problems):
+        _check_evaluation(check, evaluation, tasks)
+    check.raise_if_any()
+    return Protocol(
+        path, name, description, list(tasks), methods, n_timesteps, dict(shared), training, evaluation, report
+    )
+
+
+def load_protocol(path: str | Path) -> Protocol:
+    """
+    Read and check a protocol file.
+
+    :param path: the YAML file
+    :return: the protocol
+    :raises ProtocolError: when the file is missing, is not YAML, or breaks the format
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ProtocolError(f"Protocol file {path} not found")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as e:
+        raise ProtocolError(f"{path} is not valid YAML: {e}") from e
+    return parse_protocol(data, path)
+
+
+# --------------------------------------------------------------------------- compute estimate
+def count_updates(n_timesteps: int, learning_starts: int, train_freq: Any, gradient_steps: int) -> int:
+    """
+    Gradient updates of an SB3 off-policy run with one env: ``ceil(n / train_freq)`` rollouts of
+    ``train_freq`` steps, each followed (once past ``learning_starts`` steps) by ``gradient_steps``
+    updates (-1: as many as the rollout's steps).
+
+    :param n_timesteps: training steps
+    :param learning_starts: steps before the first update
+    :param train_freq: steps per rollout (an int, or ``(n, "step")``)
+    :param gradient_steps: updates per rollout, or -1
+    :return: the number of updates
+    """
+    if isinstance(train_freq, list | tuple):
+        if len(train_freq) != 2 or train_freq[1] != "step":
+            raise ValueError(f"cannot count updates for train_freq={train_freq!r} (only steps, not episodes)")
+        train_freq = train_freq[0]
+    train_freq = int(train_freq)
+    per_rollout = train_freq if int(gradient_steps) < 0 else int(gradient_steps)
+    rollouts = math.ceil(n_timesteps / train_freq)
+    return sum(per_rollout for k in range(1, rollouts + 1) if k * train_freq > learning_starts)
+
+
+def job_updates(job: ProtocolJob) -> int:
+    """Gradient updates of a job's training (from its Zoo hyperparameters)."""
+    params = job.zoo_hyperparams()
+    return count_updates(
+        job.n_timesteps,
+        int(params.get("learning_starts", 100)),
+        params.get("train_freq", 1),
+        params.get("gradient_steps", 1),
+    )
+
+
+def job_env_steps(job: ProtocolJob) -> int:
+    """Environment steps of a job: training, the Zoo's periodic evaluations, the perturbed grid."""
+    import gymnasium as gym
+
+    episode = job.evaluation["max_episode_steps"] or gym.spec(job.env_id).max_episode_steps or 1000
+    full = gym.spec(job.env_id).max_episode_steps or 1000
+    t = job.training
+    periodic = (job.n_timesteps // t["eval_freq"]) * t["eval_episodes"] * full if t["eval_freq"] > 0 else 0
+    return job.n_timesteps + periodic + job.n_episodes() * episode
+
+
+@dataclass
+class Speed:
+    """Measured (or given) speed of one method on one task."""
+
+    updates_per_second: float
+    steps_per_second: float | None = None
+    measured: bool = False
+
+
+def measure_speed(job: ProtocolJob, seconds: float = 1.0, device: str = "cpu", min_updates: int = 3) -> Speed:
+    """
+    Time the real update of a job's configuration: the model the Zoo would build (its
+    ``zoo_hyperparams`` entry with the protocol's hyperparameters), a replay buffer filled by the
+    policy acting in the env (which times the env steps, inference included), then single
+    ``model.train(1)`` calls for about ``seconds`` (at least ``min_updates``; median time).
+
+    :param job: any job of the (method, task)
+    :param seconds: timing budget of the updates
+    :param device: torch device
+    :param min_updates: fewest timed updates
+    :return: updates/s and env steps/s
+    """
+    import gymnasium as gym
+    import numpy as np
+    import torch as th
+    from stable_baselines3.common.logger import configure
+
+    from sb3_mpac.zoo import algo_class
+
+    params = job.zoo_hyperparams()
+    env_kwargs = params.pop("env_kwargs", None) or {}
+    policy = params.pop("policy", "MlpPolicy")
+    for key in ("n_timesteps", "normalize", "n_envs", "monitor_kwargs", "env_wrapper", "frame_stack"):
+        params.pop(key, None)
+    if isinstance(params.get("policy_kwargs"), str):  # as the Zoo does with its YAML strings
+        params["policy_kwargs"] = eval(params["policy_kwargs"], {"dict": dict, "th": th, "nn": th.nn})
+    batch = int(params.get("batch_size", 256))
+    params.update(buffer_size=max(10 * batch, 2000), learning_starts=0)
+    model = algo_class(job.algo)(policy, gym.make(job.env_id, **env_kwargs), seed=0, device=device, **params)
+    model.set_logger(configure(None, []))
+    venv, buffer = model.env, model.replay_buffer
+    obs = venv.reset()
+    n_fill = max(2 * batch, 500)
+    start = time.perf_counter()
+    for _ in range(n_fill):
+        action, _ = model.predict(obs, deterministic=False)
+        new_obs, rewards, dones, infos = venv.step(action)
+        next_obs = new_obs.copy()
+        for i, done in enumerate(dones):
+            if done and infos[i].get("terminal_observation") is not None:
+                next_obs[i] = infos[i]["terminal_observation"]
+        buffer.add(obs, next_obs, model.policy.scale_action(np.asarray(action)), rewards, dones, infos)
+        obs = new_obs
+    steps_per_second = n_fill / (time.perf_counter() - start)
+
+    def sync() -> None:
+        if model.device.type == "cuda":
+            th.cuda.synchronize(model.device)
+
+    model.train(1, batch)  # warm-up
+    sync()
+    times: list[float] = []
+    budget = time.perf_counter()
+    while len(times) < min_updates or time.perf_counter() - budget < seconds:
+        start = time.perf_counter()
+        model.train(1, batch)
+        sync()
+        times.append(time.perf_counter() - start)
+    venv.close()
+    return Speed(1.0 / statistics.median(times), steps_per_second, measured=True)
+
+
+@dataclass
+class Estimate:
+    """Compute of a set of jobs: per (label, task) rows and totals, in seconds of one job slot."""
+
+    rows: list[dict[str, Any]]
+    total_seconds: float
+    longest_job_seconds: float
+    env_steps_counted: bool
+
+    def wall_seconds(self, n_parallel: int) -> float:
+        """A lower bound of the wall time with ``n_parallel`` jobs at a time."""
+        return max(self.total_seconds / max(1, n_parallel), self.longest_job_seconds)
+
+
+def estimate_compute(jobs: Sequence[ProtocolJob], speeds: dict[tuple[str, str], Speed]) -> Estimate:
+    """
+    Seconds per job = updates / updates-per-second (+ env steps / steps-per-second when known).
+
+    :param jobs: the jobs to count
+    :param speeds: ``(label, task) -> Speed``
+    :return: the estimate
+    """
+    groups: dict[tuple[str, str], list[ProtocolJob]] = {}
+    for job in jobs:
+        groups.setdefault((job.label, job.env_id), []).append(job)
+    rows, total, longest, with_env = [], 0.0, 0.0, True
+    for (label, task), group in groups.items():
+        speed = speeds[(label, task)]
+        updates = job_updates(group[0])
+        steps = job_env_steps(group[0])
+        seconds = updates / speed.updates_per_second
+        if speed.steps_per_second:
+            seconds += steps / speed.steps_per_second
+        else:
+            with_env = False
+        rows.append(
+            {
+                "label": label,
+                "task": task,
+                "jobs": len(group),
+                "updates_per_job": updates,
+                "env_steps_per_job": steps,
+                "updates_per_second": speed.updates_per_second,
+                "steps_per_second": speed.steps_per_second,
+                "measured": speed.measured,
+                "hours_per_job": seconds / 3600,
+                "core_hours": seconds * len(group) / 3600,
+            }
+        )
+        total += seconds * len(group)
+        longest = max(longest, seconds)
+    return Estimate(rows, total, longest, with_env)

@@ -1,0 +1,565 @@
+"""Run an experiment protocol end to end: train every job, evaluate it on the perturbed grid, report.
+
+Example::
+
+    python scripts/reproduce.py protocols/cpu_cartpole.yml -o results/cpu_cartpole
+    python scripts/reproduce.py protocols/paper.yml --dry-run          # jobs + compute estimate
+    python scripts/reproduce.py protocols/paper.yml --backend ray --address auto
+
+A protocol file (``protocols/*.yml``; the format is in :mod:`sb3_mpac.protocol` and at the top of
+each file) names the tasks, methods (and named variants: a base algo + hyperparameter overrides),
+seeds, training steps, the hyperparameters every method shares, and the evaluation grid. The same
+code runs it at every scale: ``protocols/cpu_cartpole.yml`` on a CPU, ``protocols/paper.yml`` (the
+paper's Table 2 on the five RWRL tasks) on a cluster.
+
+One job = one (method, task, seed), in one fresh Python process:
+
+1. train through the RL Zoo path: ``scripts/train.py --algo A --env E --seed S -n N -params ...``
+   into the job's own log folder ``<logs>/<label>_<env>_seed<S>/`` (a model trained by an earlier,
+   interrupted run of the same job with the same settings is kept; any other leftover is removed);
+2. evaluate on the grid: ``scripts/evaluate.py ... --label L`` into ``<out>/.staging/<job>/``
+   (always from scratch);
+3. commit: check the rows (one per grid value x episode, no duplicate), write the job's settings
+   file, then move the CSV into ``<out>/episodes/`` with one atomic rename. A job is finished when
+   its CSV is there, and only then.
+
+So an interrupted run (a killed process, a lost worker) resumes at job granularity: a finished job
+is never redone, an unfinished one restarts, and no episode row is lost or written twice. When every
+job has finished, the rliable report (Table 1 as Markdown and CSV, Figures 1-5) is written to
+``<out>/report/``, with exactly what ``python scripts/report.py <out>/episodes -o <out>/report``
+writes (with the protocol's ``report`` options: ``--reps``, ``--seed``, ``--reference``,
+``--cost-limit``; the command is printed).
+
+What the results folder ``-o`` (default ``results/<protocol name>``) holds, small files only::
+
+    protocol.yml                                   the protocol of the latest run (a copy)
+    episodes/<label>_<env>_seed<S>.csv             one row per episode (evaluate.py's columns)
+    episodes/<label>_<env>_seed<S>.settings.json   what the job ran with: protocol settings, the
+                                                   train/evaluate commands, versions, durations
+    report/                                        table1.md, table1.csv, ranks.csv, report.md, fig*.png
+
+Models, the Zoo's run folders and the job logs go to ``-f/--log-folder`` (default
+``logs/reproduce/<protocol name>``; ``<logs>/job_logs/<job>.log``), which git ignores. A finished
+job whose settings file disagrees with the protocol (the protocol was edited) is refused, naming
+the difference, rather than mixing results; so are CSVs in ``episodes/`` of jobs the protocol does
+not have. Two runs on one results folder at a time are refused (a lock file).
+
+``--dry-run`` prints the jobs (and which are finished) and a compute estimate: updates per job
+(from ``n_timesteps``, ``learning_starts``, ``train_freq``, ``gradient_steps``) divided by the
+update speed, measured here by timing the real update of each method's configuration on each task
+for ``--timing-seconds`` (or given with ``--updates-per-second``), plus the env steps (training,
+the Zoo's evaluations, the grid) at the measured env speed.
+
+``--backend local`` runs ``--n-jobs`` jobs at a time as subprocesses; ``--backend ray`` makes each
+job a Ray task (``num_cpus=1``) on the cluster at ``--address`` (``auto``, ``host:port``), or on a
+new local Ray instance with ``--n-jobs`` CPUs when no address is given. Ray's workers must see the
+same repository and folders (a shared file system). ``pip install 'sb3_mpac[ray]'``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import datetime
+import json
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sb3_mpac.jobs import BACKENDS, ProcessJob, init_ray, load_script, run_jobs
+from sb3_mpac.protocol import Protocol, ProtocolJob, load_protocol
+
+SCRIPTS = Path(__file__).resolve().parent
+EPISODES, REPORT, STAGING, LOCK = "episodes", "report", ".staging", ".reproduce.lock"
+TRAINED_MARKER = "trained.json"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    formatter = argparse.RawDescriptionHelpFormatter
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=formatter)
+    parser.add_argument("protocol", help="protocol file, e.g. protocols/cpu_cartpole.yml")
+    parser.add_argument("-o", "--out", default=None, help="results folder (default: results/<protocol name>)")
+    parser.add_argument(
+        "-f",
+        "--log-folder",
+        default=None,
+        help="models, Zoo run folders and job logs (default: logs/reproduce/<protocol name>)",
+    )
+    parser.add_argument(
+        "--backend", choices=BACKENDS, default="local", help="where jobs run (default: local)"
+    )
+    parser.add_argument(
+        "--address",
+        default=None,
+        help="Ray cluster address (auto, host:port); default: a new local Ray instance with --n-jobs CPUs",
+    )
+    parser.add_argument(
+        "--n-jobs",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="jobs at a time (local backend, or the CPUs of a local Ray instance; default: cores)",
+    )
+    parser.add_argument("--dry-run", action="store_true", help="print the jobs and a compute estimate only")
+    parser.add_argument(
+        "--updates-per-second",
+        type=float,
+        default=None,
+        help="dry run: the update speed to assume for every method (default: measure each one here)",
+    )
+    parser.add_argument(
+        "--steps-per-second",
+        type=float,
+        default=None,
+        help="dry run with --updates-per-second: the env speed to assume (default: env steps not counted)",
+    )
+    parser.add_argument(
+        "--timing-seconds",
+        type=float,
+        default=1.0,
+        help="dry run: seconds of timed updates per method and task (default: 1)",
+    )
+    parser.add_argument(
+        "--timing-device", default="cpu", help="dry run: torch device of the timing (default: cpu)"
+    )
+    parser.add_argument("--no-report", action="store_true", help="train and evaluate only")
+    return parser
+
+
+# --------------------------------------------------------------------------- files of a job
+@dataclass(frozen=True)
+class JobFiles:
+    """Where a job's files go (paths as given, relative to the working directory or absolute)."""
+
+    csv: Path
+    settings: Path
+    staging: Path
+    train_dir: Path
+    log: Path
+
+    @classmethod
+    def of(cls, job: ProtocolJob, out: Path, logs: Path) -> JobFiles:
+        return cls(
+            csv=out / EPISODES / f"{job.key}.csv",
+            settings=out / EPISODES / f"{job.key}.settings.json",
+            staging=out / STAGING / job.key,
+            train_dir=logs / job.key,
+            log=logs / "job_logs" / f"{job.key}.log",
+        )
+
+
+def _differences(then: Any, now: Any, prefix: str = "") -> list[str]:
+    """The keys whose values differ between two settings dicts, as ``key: then -> now``."""
+    if isinstance(then, dict) and isinstance(now, dict):
+        out = []
+        for key in dict.fromkeys([*then, *now]):
+            out += _differences(then.get(key), now.get(key), f"{prefix}{key}.")
+        return out
+    return [] if then == now else [f"{prefix.rstrip('.')}: {then!r} then, {now!r} now"]
+
+
+def job_status(job: ProtocolJob, files: JobFiles) -> tuple[str, str | None]:
+    """
+    ``("done", None)`` when the job's CSV and settings are there and match the job; ``("todo", None)``
+    when its CSV is not there; ``("conflict", why)`` when a CSV is there from other settings.
+    """
+    if not files.csv.is_file():
+        return "todo", None
+    try:
+        saved = json.loads(files.settings.read_text())["job"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return "conflict", f"{files.csv} has no readable settings file {files.settings.name}"
+    differ = _differences(saved, job.settings())
+    if differ:
+        return "conflict", f"{files.csv} was made with other settings ({'; '.join(differ)})"
+    return "done", None
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """Write a file whole or not at all: a temporary file beside it, fsync, rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(partial, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(partial, path)
+
+
+# --------------------------------------------------------------------------- inside a job's process
+def _versions() -> dict[str, str | None]:
+    from importlib.metadata import PackageNotFoundError, version
+
+    out: dict[str, str | None] = {"python": sys.version.split()[0]}
+    for name in ("sb3_mpac", "torch", "stable_baselines3", "rl_zoo3", "gymnasium", "dm_control", "mujoco"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = None
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=SCRIPTS, capture_output=True, text=True, timeout=10, check=True
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        commit = None
+    out["git_commit"] = commit
+    return out
+
+
+def _trained_model(job: ProtocolJob, files: JobFiles) -> str | None:
+    """The model of an earlier run of this job with the same training settings, if one finished."""
+    from sb3_mpac.evaluation.perturbed import find_trained_runs
+
+    marker = files.train_dir / TRAINED_MARKER
+    try:
+        saved = json.loads(marker.read_text())
+        if saved["train"] != job.train_settings():
+            return None
+        runs = find_trained_runs(files.train_dir, job.algo, job.env_id, [job.seed], verbose=False)
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return runs[0].model_path if len(runs) == 1 else None
+
+
+def _check_rows(job: ProtocolJob, path: Path) -> int:
+    """Make sure the staged CSV holds each (value, episode) of the grid once; return the row count."""
+    from sb3_mpac.evaluation.perturbed import canonical_value
+
+    param, values = job.grid()
+    expected = {(param, canonical_value(v), k) for v in values for k in range(job.evaluation["episodes"])}
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    keys = [(r["parameter"], canonical_value(float(r["value"])), int(r["episode"])) for r in rows]
+    wrong = [r for r in rows if (r["algo"], r["env"], int(r["seed"])) != (job.label, job.env_id, job.seed)]
+    if len(keys) != len(set(keys)) or set(keys) != expected or wrong:
+        raise RuntimeError(
+            f"{path}: {len(rows)} rows, {len(set(keys))} distinct episodes, {len(wrong)} of another job; "
+            f"expected each of the {len(expected)} (value, episode) pairs of the grid once"
+        )
+    return len(rows)
+
+
+def run_job_here(spec: dict[str, Any]) -> int:
+    """
+    The body of one job's process: train (unless a finished model of the same settings is there),
+    evaluate from scratch into the staging folder, then commit the rows (see the module docstring).
+
+    :param spec: ``{"job": ProtocolJob.to_dict(), "out": results folder, "logs": log folder}``
+    :return: exit code (0: the job's CSV is in place)
+    """
+    job = ProtocolJob.from_dict(spec["job"])
+    files = JobFiles.of(job, Path(spec["out"]), Path(spec["logs"]))
+    if job_status(job, files)[0] == "done":
+        print(f"[reproduce] {job.name}: finished already ({files.csv})", flush=True)
+        return 0
+    seconds: dict[str, float] = {}
+    model = _trained_model(job, files)
+    train_argv = job.train_argv(files.train_dir)
+    if model is not None:
+        print(f"[reproduce] {job.name}: keeping the model of an earlier run with the same settings: {model}")
+    else:
+        if files.train_dir.exists():
+            print(f"[reproduce] {job.name}: removing the leftovers of an unfinished run in {files.train_dir}")
+            shutil.rmtree(files.train_dir)
+        start = time.time()
+        rc = load_script(SCRIPTS / "train.py").main(train_argv)
+        if rc:
+            return rc
+        seconds["train"] = time.time() - start
+        model = _trained_model_path(job, files)
+        marker = {"train": job.train_settings(), "model": model, "seconds": seconds["train"]}
+        _write_atomic(files.train_dir / TRAINED_MARKER, json.dumps(marker, indent=1) + "\n")
+    shutil.rmtree(files.staging, ignore_errors=True)
+    eval_argv = job.eval_argv(files.train_dir, files.staging)
+    start = time.time()
+    rc = load_script(SCRIPTS / "evaluate.py").main(eval_argv)
+    if rc:
+        return rc
+    seconds["evaluate"] = time.time() - start
+    from sb3_mpac.evaluation.perturbed import csv_path, read_settings
+
+    staged = csv_path(files.staging, job.label, job.env_id)
+    n_rows = _check_rows(job, staged)
+    settings = {
+        **(read_settings(staged) or {}),  # cost_limit, eval_seed, max_episode_steps: what report.py checks
+        "job": job.settings(),
+        "episodes": n_rows,
+        "commands": {
+            "train": shlex.join(["python", "scripts/train.py", *train_argv]),
+            "evaluate": shlex.join(["python", "scripts/evaluate.py", *eval_argv]),
+        },
+        "seconds": seconds,
+        "finished": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "versions": _versions(),
+    }
+    _write_atomic(files.settings, json.dumps(settings, indent=1) + "\n")
+    with open(staged, "rb+") as f:
+        os.fsync(f.fileno())
+    os.replace(staged, files.csv)  # the commit point: the job is finished once its CSV is here
+    shutil.rmtree(files.staging, ignore_errors=True)
+    print(f"[reproduce] {job.name}: {n_rows} episodes -> {files.csv}", flush=True)
+    return 0
+
+
+def _trained_model_path(job: ProtocolJob, files: JobFiles) -> str:
+    from sb3_mpac.evaluation.perturbed import find_trained_runs
+
+    (run,) = find_trained_runs(files.train_dir, job.algo, job.env_id, [job.seed], verbose=False)
+    return run.model_path
+
+
+# --------------------------------------------------------------------------- the driver
+@contextlib.contextmanager
+def _locked(out: Path) -> Iterator[None]:
+    """Hold ``<out>/.reproduce.lock`` (refuse a second run on the same results folder)."""
+    import fcntl
+
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / LOCK, "w") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise RuntimeError(
+                f"another reproduce.py is running on {out} (it holds {out / LOCK}); wait for it to end"
+            ) from None
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def process_job(job: ProtocolJob, files: JobFiles, out: Path, logs: Path) -> ProcessJob:
+    """The process that runs one job (``reproduce.py --run-job``), with its log."""
+    spec = {"job": job.to_dict(), "out": str(out), "logs": str(logs)}
+    header = (
+        f"==== {datetime.datetime.now().isoformat(timespec='seconds')} {job.name}",
+        f"$ {shlex.join(['python', 'scripts/train.py', *job.train_argv(files.train_dir)])}",
+        f"$ {shlex.join(['python', 'scripts/evaluate.py', *job.eval_argv(files.train_dir, files.staging)])}",
+    )
+    return ProcessJob(
+        name=job.name,
+        argv=(str(SCRIPTS / "reproduce.py"), "--run-job", json.dumps(spec)),
+        log_path=str(files.log),
+        cwd=os.getcwd(),
+        header=header,
+        threads=int(job.training["threads"]),
+    )
+
+
+def report_command(protocol: Protocol, out: Path) -> list[str]:
+    """The ``scripts/report.py`` command that writes the report of a results folder."""
+    r = protocol.report
+    return [
+        "python",
+        "scripts/report.py",
+        str(out / EPISODES),
+        "-o",
+        str(out / REPORT),
+        "--reference",
+        r["reference"],
+        "--cost-limit",
+        f"{protocol.evaluation['cost_limit']:g}",
+        "--reps",
+        str(r["reps"]),
+        "--seed",
+        str(r["seed"]),
+    ]
+
+
+def _fmt_seeds(seeds: list[int]) -> str:
+    if seeds == list(range(seeds[0], seeds[0] + len(seeds))) and len(seeds) > 2:
+        return f"{seeds[0]}-{seeds[-1]}"
+    return ",".join(map(str, seeds))
+
+
+def dry_run(
+    protocol: Protocol, jobs: list[ProtocolJob], status: dict[str, str], args: argparse.Namespace
+) -> int:
+    """Print the plan and the compute estimate."""
+    from sb3_mpac.protocol import Speed, estimate_compute, measure_speed
+
+    print("\nMethods:")
+    for method in protocol.methods:
+        own = " ".join(f"{k}={v!r}" for k, v in method.hyperparams.items())
+        extra = f" (algo {method.algo}, {own})" if method.label != method.algo else ""
+        print(f"  {method.label}{extra}: seeds {_fmt_seeds(list(method.seeds))}")
+    print("Shared hyperparameters: " + ", ".join(f"{k}={v!r}" for k, v in protocol.shared.items()))
+    for task in protocol.tasks:
+        param, values = next(j for j in jobs if j.env_id == task).grid()
+        print(
+            f"Grid on {task}: {param} at {len(values)} values in [{values[0]:g}, {values[-1]:g}] x "
+            f"{protocol.evaluation['episodes']} episodes"
+        )
+    print(f"\nJobs ({len(jobs)}):")
+    for job in jobs:
+        print(f"  [{status[job.key]}] {job.name}")
+    first = jobs[0]
+    files = JobFiles.of(first, Path(args.out), Path(args.log_folder))
+    print(f"\nCommands of the first job ({first.name}), run in one process:")
+    print(f"  $ {shlex.join(['python', 'scripts/train.py', *first.train_argv(files.train_dir)])}")
+    evaluate = ["python", "scripts/evaluate.py", *first.eval_argv(files.train_dir, files.staging)]
+    print(f"  $ {shlex.join(evaluate)}")
+
+    speeds: dict[tuple[str, str], Speed] = {}
+    groups = {(j.label, j.env_id): j for j in jobs}
+    if args.updates_per_second is not None:
+        if args.updates_per_second <= 0:
+            print(f"error: --updates-per-second must be > 0, got {args.updates_per_second}", file=sys.stderr)
+            return 2
+        for group in groups:
+            speeds[group] = Speed(args.updates_per_second, args.steps_per_second)
+        how = f"given: {args.updates_per_second:g} updates/s" + (
+            f", {args.steps_per_second:g} env steps/s" if args.steps_per_second else ""
+        )
+    else:
+        import torch as th
+
+        th.set_num_threads(int(protocol.training["threads"]))
+        print(
+            f"\nTiming the real update of each method on each task ({args.timing_seconds:g} s each, "
+            f"{args.timing_device}, {th.get_num_threads()} torch thread(s)) ...",
+            flush=True,
+        )
+        for (label, task), job in groups.items():
+            speeds[(label, task)] = measure_speed(job, args.timing_seconds, args.timing_device)
+            s = speeds[(label, task)]
+            print(
+                f"  {label} on {task}: {s.updates_per_second:.2f} updates/s, {s.steps_per_second:.0f} steps/s"
+            )
+        how = f"measured here ({args.timing_device}, {protocol.training['threads']} thread(s) per job)"
+    estimate = estimate_compute(jobs, speeds)
+    remaining = estimate_compute([j for j in jobs if status[j.key] != "done"], speeds) if jobs else estimate
+    print(f"\nCompute estimate (speed {how}):")
+    print("| method | task | jobs | updates/job | env steps/job | updates/s | env steps/s | h/job | core-h |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for row in estimate.rows:
+        sps = f"{row['steps_per_second']:.0f}" if row["steps_per_second"] else "-"
+        print(
+            f"| {row['label']} | {row['task']} | {row['jobs']} | {row['updates_per_job']} | "
+            f"{row['env_steps_per_job']} | {row['updates_per_second']:.2f} | {sps} | "
+            f"{row['hours_per_job']:.2f} | {row['core_hours']:.1f} |"
+        )
+    n_todo = sum(status[j.key] != "done" for j in jobs)
+    print(
+        f"Total: {estimate.total_seconds / 3600:.1f} core-hours for {len(jobs)} jobs (one core each); "
+        f"still to run: {n_todo} jobs, {remaining.total_seconds / 3600:.1f} core-hours, at least "
+        f"{remaining.wall_seconds(args.n_jobs) / 3600:.1f} h with {args.n_jobs} jobs at a time"
+    )
+    if not estimate.env_steps_counted:
+        print("(env steps not counted: give --steps-per-second, or let the dry run measure)")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["--run-job"]:  # inside one job's process (see process_job)
+        return run_job_here(json.loads(argv[1]))
+    args = build_parser().parse_args(argv)
+    try:
+        protocol = load_protocol(args.protocol)
+        if args.n_jobs < 1:
+            raise ValueError(f"--n-jobs must be >= 1, got {args.n_jobs}")
+        if args.timing_seconds <= 0:
+            raise ValueError(f"--timing-seconds must be > 0, got {args.timing_seconds}")
+        if args.steps_per_second is not None and args.steps_per_second <= 0:
+            raise ValueError(f"--steps-per-second must be > 0, got {args.steps_per_second}")
+    except ValueError as e:  # ProtocolError is one
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    args.out = args.out or str(Path("results") / protocol.name)
+    args.log_folder = args.log_folder or str(Path("logs") / "reproduce" / protocol.name)
+    out, logs = Path(args.out), Path(args.log_folder)
+    jobs = protocol.jobs()
+    files = {job.key: JobFiles.of(job, out, logs) for job in jobs}
+    status, problems = {}, []
+    for job in jobs:
+        status[job.key], why = job_status(job, files[job.key])
+        if why:
+            problems.append(why)
+    known = {f.csv.name for f in files.values()}
+    foreign = sorted(p.name for p in (out / EPISODES).glob("*.csv") if p.name not in known)
+    if foreign:
+        problems.append(
+            f"{out / EPISODES} holds results of jobs this protocol does not have: {', '.join(foreign)} "
+            "(the report would include them)"
+        )
+    n_done = sum(s == "done" for s in status.values())
+    print(
+        f"Protocol {protocol.name} ({args.protocol}): {len(jobs)} jobs, {n_done} finished, "
+        f"{len(jobs) - n_done} to run; results in {out}, models and logs in {logs}",
+        flush=True,
+    )
+    if problems:
+        listed = "\n  ".join(problems)
+        print(
+            f"error: results in {out} do not match the protocol:\n  {listed}\nMove those files away (with "
+            f"their .settings.json), or write to another results folder (-o)",
+            file=sys.stderr,
+        )
+        return 2
+    if args.dry_run:
+        return dry_run(protocol, jobs, status, args)
+
+    try:
+        with _locked(out):
+            Path(out / "protocol.yml").write_text(Path(args.protocol).read_text())
+            todo = [job for job in jobs if status[job.key] != "done"]
+            for job in jobs:
+                if status[job.key] == "done":
+                    print(f"[skip] {job.name}: finished already")
+            processes = [process_job(job, files[job.key], out, logs) for job in todo]
+            started_ray = False
+            if args.backend == "ray" and processes:
+                ray = init_ray(args.address, num_cpus=args.n_jobs if args.address is None else None)
+                started_ray = True
+            try:
+                codes = run_jobs(processes, args.backend, args.n_jobs)
+            finally:
+                if started_ray:
+                    ray.shutdown()
+    except (RuntimeError, ImportError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    failed = [job for job, (rc, _) in zip(todo, codes, strict=True) if rc != 0]
+    print(f"\n{len(todo) - len(failed)} jobs finished now, {len(failed)} failed, {n_done} finished before")
+    for job in failed:
+        print(f"  failed: {job.name}: log {files[job.key].log}")
+    if failed:
+        print("Rerun the same command to run the failed jobs again (finished ones are kept); no report yet.")
+        return 1
+    if args.no_report:
+        return 0
+    from sb3_mpac.evaluation.report import make_report
+
+    command = report_command(protocol, out)
+    print(
+        f"\nReport of {out / EPISODES} into {out / REPORT} (the same as: {shlex.join(command)})", flush=True
+    )
+    try:
+        report = make_report(
+            out / EPISODES,
+            out / REPORT,
+            reference=protocol.report["reference"],
+            cost_limit=protocol.evaluation["cost_limit"],
+            reps=protocol.report["reps"],
+            seed=protocol.report["seed"],
+        )
+    except ValueError as e:
+        print(f"report failed: {e}", file=sys.stderr)
+        return 1
+    print(report["markdown"])
+    for note in report["notes"]:
+        print(f"note: {note}")
+    print(f"Report written to {out / REPORT}/ (report.md, table1.md, table1.csv, figures)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
