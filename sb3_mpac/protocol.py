@@ -133,7 +133,22 @@ def _valid_hyperparams() -> list[str]:
 
 
 def python_literal(value: Any) -> str:
-    """A YAML value as the Python literal the Zoo's ``-params`` evaluates (``repr``)."""
+    """
+    A YAML value as the Python expression the Zoo's ``-params`` evaluates: strings in double quotes,
+    mappings with identifier keys as ``dict(key=value)`` (what a shell command line shows most
+    readably), everything else as ``repr``.
+
+    >>> python_literal({"net_arch": [64, 64]}), python_literal("fixed"), python_literal(False)
+    ('dict(net_arch=[64, 64])', '"fixed"', 'False')
+    """
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(python_literal(v) for v in value) + "]"
+    if isinstance(value, dict):
+        if all(isinstance(k, str) and k.isidentifier() for k in value):
+            return "dict(" + ", ".join(f"{k}={python_literal(v)}" for k, v in value.items()) + ")"
+        return "{" + ", ".join(f"{python_literal(k)}: {python_literal(v)}" for k, v in value.items()) + "}"
     return repr(value)
 
 

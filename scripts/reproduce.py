@@ -339,7 +339,7 @@ def process_job(job: ProtocolJob, files: JobFiles, out: Path, logs: Path) -> Pro
     """The process that runs one job (``reproduce.py --run-job``), with its log."""
     spec = {"job": job.to_dict(), "out": str(out), "logs": str(logs)}
     header = (
-        f"==== {datetime.datetime.now().isoformat(timespec='seconds')} {job.name}",
+        f"#### reproduce.py job start {datetime.datetime.now().isoformat(timespec='seconds')}: {job.name}",
         f"$ {shlex.join(['python', 'scripts/train.py', *job.train_argv(files.train_dir)])}",
         f"$ {shlex.join(['python', 'scripts/evaluate.py', *job.eval_argv(files.train_dir, files.staging)])}",
     )

@@ -13,10 +13,10 @@ without starting anything, so a rerun only does what is missing. Each job writes
 to ``<log folder>/sweep_logs/<algo>_<env>_seed<S>.log``; a failed job is reported with that
 path and the others go on (exit code 1 at the end if any failed).
 
-The jobs run through :mod:`sb3_mpac.jobs`. Locally, jobs run as subprocesses, ``--n-jobs`` at a time (default: the number of cores).
-With ``--backend ray`` each job becomes a Ray task (``num_cpus=1``) on the cluster at
-``--address``; the workers must see the same repository path and log/result folders (a
-shared file system), as the jobs read and write them directly.
+The jobs run through :mod:`sb3_mpac.jobs`. Locally, jobs run as subprocesses, ``--n-jobs`` at
+a time (default: the number of cores). With ``--backend ray`` each job becomes a Ray task
+(``num_cpus=1``) on the cluster at ``--address``; the workers must see the same repository
+path and log/result folders (a shared file system), as the jobs read and write them directly.
 """
 
 from __future__ import annotations

@@ -58,6 +58,9 @@ DISPLAY_NAMES: dict[str, str] = {
     "ramu": "RAMU",
     "mpac": "MPAC",
     "mpac_fixed": "MPAC (fixed weights)",
+    # the other ablations of protocols/*.yml (scripts/reproduce.py)
+    "mpac_nonrobust": "MPAC (non-robust)",
+    "mpac_cost_expectation": "MPAC (cost expectation)",
 }
 FIGURES: dict[str, str] = {
     "fig1": "fig1_iqm.png",

@@ -1,0 +1,373 @@
+"""scripts/reproduce.py and sb3_mpac.protocol: protocol checks, dry run, a 2-job protocol end to end,
+resume after a kill mid-job, the Ray backend, and the committed report against the committed CSVs."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from script_loader import load_script
+
+from sb3_mpac.protocol import (
+    ProtocolError,
+    count_updates,
+    job_updates,
+    load_protocol,
+    measure_speed,
+    parse_protocol,
+    python_literal,
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+ENV = "CartpoleSwingup-RWRL"
+PAPER_TASKS = [
+    "CartpoleSwingup-RWRL",
+    "WalkerWalk-RWRL",
+    "WalkerRun-RWRL",
+    "QuadrupedWalk-RWRL",
+    "QuadrupedRun-RWRL",
+]
+METHODS = ["mpo", "crpo", "dr", "vdsafe", "ramu", "mpac"]
+#: two jobs (mpo and a variant of mpac), tiny networks, 200 steps, 3 values x 1 episode of 10 steps
+TINY = {
+    "name": "tiny",
+    "tasks": [ENV],
+    "methods": ["mpo"],
+    "seeds": 1,
+    "n_timesteps": 200,
+    "shared": {
+        "policy_kwargs": {"net_arch": [16, 16]},
+        "batch_size": 32,
+        "learning_starts": 50,
+        "train_freq": 100,
+        "gradient_steps": 2,
+        "buffer_size": 1000,
+        "n_action_samples": 4,
+    },
+    "variants": {"mpac_fixed": {"algo": "mpac", "hyperparams": {"weighting": "fixed"}}},
+    "training": {"eval_freq": -1, "save_freq": -1, "verbose": 0, "device": "cpu"},
+    "evaluation": {"levels": 2, "episodes": 1, "max_episode_steps": 10},
+    "report": {"reps": 50},
+}
+KEYS = ("mpo_CartpoleSwingup-RWRL_seed0", "mpac_fixed_CartpoleSwingup-RWRL_seed0")
+pytestmark = pytest.mark.filterwarnings("ignore:These results' episodes were cut")
+
+
+def write_protocol(path: Path, **changes) -> Path:
+    path.write_text(yaml.safe_dump({**TINY, **changes}, sort_keys=False))
+    return path
+
+
+def read_rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def check_job_rows(out: Path) -> None:
+    """Each job's CSV holds each of the 3 grid values once, of that job only."""
+    for key, label in zip(KEYS, ("mpo", "mpac_fixed"), strict=True):
+        rows = read_rows(out / "episodes" / f"{key}.csv")
+        assert sorted(float(r["value"]) for r in rows) == [0.75, 1.0, 1.25]
+        assert {(r["algo"], r["env"], r["seed"], r["episode"], r["length"]) for r in rows} == {
+            (label, ENV, "0", "0", "10")
+        }
+
+
+# --------------------------------------------------------------------------- the protocol format
+def problems(data, tmp_path) -> str:
+    with pytest.raises(ProtocolError) as info:
+        parse_protocol(data, tmp_path / "p.yml")
+    return str(info.value)
+
+
+def test_protocol_errors_name_the_key_the_value_and_what_is_valid(tmp_path):
+    message = problems({**TINY, "method": ["mpo"], "seeds": 0, "tasks": [ENV, "Walker"]}, tmp_path)
+    assert f"{tmp_path / 'p.yml'}: 3 problem(s)" in message
+    assert "method: unknown key; valid keys: name, description, tasks, methods" in message
+    assert "seeds: a number of seeds must be >= 1, got 0" in message
+    assert "tasks: unknown env id 'Walker'; the paper's tasks are CartpoleSwingup-RWRL" in message
+
+    message = problems({**TINY, "methods": ["mpo", "sac"]}, tmp_path)
+    assert "methods: unknown algo 'sac'; valid: mpo, crpo, dr, vdsafe, ramu, mpac" in message
+    message = problems({k: v for k, v in TINY.items() if k != "n_timesteps"}, tmp_path)
+    assert "n_timesteps: missing (required keys: tasks, methods, seeds, n_timesteps)" in message
+
+    shared = {"batch_sise": 64, "seed": 3, "learning_rate": "3e-4", "env_kwargs": {}}
+    message = problems({**TINY, "shared": shared}, tmp_path)
+    assert "shared.batch_sise: unknown hyperparameter; valid: arguments of sb3_mpac.MPAC" in message
+    assert "batch_size" in message
+    assert "shared.seed: not a hyperparameter here: set the protocol's seeds" in message
+    assert (
+        "shared.learning_rate: '3e-4' is a string (YAML reads 3e-4 as text)" in message
+        and "0.0003" in message
+    )
+    assert "shared.env_kwargs: not a hyperparameter here" in message
+
+    variants = {
+        "mpo": {"algo": "mpo"},
+        "Bad-Name": {"algo": "mpac"},
+        "abl": {"algo": "mpacc", "hyperparams": {}},
+        "abl2": {"algo": "mpac", "hyperparam": {"robust": False}, "seeds": [1, 1]},
+    }
+    message = problems({**TINY, "variants": variants}, tmp_path)
+    assert "variants.mpo: the name 'mpo' is taken by a method" in message
+    assert "variants.Bad-Name: a variant's name must be lower case letters, digits and _" in message
+    assert "variants.abl.algo: must be one of mpo, crpo, dr, vdsafe, ramu, mpac, got 'mpacc'" in message
+    assert (
+        "variants.abl2.hyperparam: unknown key; valid keys of a variant: algo, hyperparams, seeds" in message
+    )
+    assert "variants.abl2.seeds: seeds must be distinct, got [1, 1]" in message
+
+    sections = {
+        "training": {"eval_freq": 0, "gpu": True},
+        "evaluation": {"levels": 0, "range": [1.0, 0.5]},
+        "report": {"reference": "crpo"},
+    }
+    message = problems({**TINY, **sections}, tmp_path)
+    assert "training.eval_freq: must be a positive integer, or -1 for none; got 0" in message
+    assert "training.gpu: unknown key; valid keys of training: eval_freq, eval_episodes" in message
+    assert "evaluation.levels: must be an integer >= 1, got 0" in message
+    assert "evaluation: give both parameter and range, or neither" in message
+    assert "report.reference: 'crpo' is not a method of the protocol" in message and "mpac_fixed" in message
+
+    message = problems({**TINY, "tasks": ["PointMass-v0"]}, tmp_path)
+    assert "task 'PointMass-v0' has no Table 4 test range" in message
+    assert "give evaluation.parameter and evaluation.range" in message
+    assert "must be a YAML mapping" in problems(["tasks"], tmp_path)
+
+    with pytest.raises(ProtocolError, match="not found"):
+        load_protocol(tmp_path / "missing.yml")
+    (tmp_path / "bad.yml").write_text("tasks: [a\n")
+    with pytest.raises(ProtocolError, match="is not valid YAML"):
+        load_protocol(tmp_path / "bad.yml")
+
+
+def test_bad_protocol_on_the_command_line_is_exit_2_with_the_message(tmp_path, capsys):
+    path = write_protocol(tmp_path / "p.yml", seeds="five")
+    assert load_script("reproduce").main([str(path), "--dry-run"]) == 2
+    err = capsys.readouterr().err
+    assert "seeds: must be a number of seeds (5 means 0..4) or a list of seeds >= 0, got 'five'" in err
+
+
+def test_hyperparameters_reach_the_zoo_as_python_literals():
+    for value in ({"net_arch": [64, 64]}, "fixed", False, None, 3e-4, [1, "step"], {"a b": 1}, "it's"):
+        assert eval(python_literal(value)) == value
+    assert python_literal({"net_arch": [64, 64]}) == "dict(net_arch=[64, 64])"
+    job = parse_protocol(TINY, "p.yml").jobs()[1]
+    assert job.label == "mpac_fixed" and job.algo == "mpac"
+    argv = job.train_argv("logs/x")
+    assert argv[argv.index("-params") + 1 :] == [
+        "policy_kwargs:dict(net_arch=[16, 16])",
+        "batch_size:32",
+        "learning_starts:50",
+        "train_freq:100",
+        "gradient_steps:2",
+        "buffer_size:1000",
+        "n_action_samples:4",
+        'weighting:"fixed"',
+    ]
+
+
+def test_update_count_and_timing_of_the_real_update():
+    # SB3: ceil(n / train_freq) rollouts, each followed by its updates once past learning_starts
+    assert count_updates(100_000, 5000, 1000, 500) == 95 * 500
+    assert count_updates(500_000, 10_000, 3000, -1) == 164 * 3000  # the paper: 1 update per env step
+    assert count_updates(200, 50, 100, 2) == 4
+    assert count_updates(10, 0, [5, "step"], 1) == 2
+    with pytest.raises(ValueError, match="only steps"):
+        count_updates(10, 0, [1, "episode"], 1)
+    job = parse_protocol(TINY, "p.yml").jobs()[1]
+    assert job_updates(job) == 4
+    speed = measure_speed(job, seconds=0.05)
+    assert speed.measured and speed.updates_per_second > 0 and speed.steps_per_second > 0
+
+
+def test_committed_protocols_and_the_paper_dry_run(tmp_path, capsys):
+    cpu = load_protocol(ROOT / "protocols" / "cpu_cartpole.yml")
+    assert cpu.tasks == [ENV] and [m.label for m in cpu.methods][:6] == METHODS
+    assert cpu.shared == {
+        "policy_kwargs": {"net_arch": [64, 64]},
+        "batch_size": 256,
+        "learning_starts": 5000,
+        "train_freq": 1000,
+        "gradient_steps": 500,
+    }
+    assert "TO BE CHOSEN" in (ROOT / "protocols" / "cpu_cartpole.yml").read_text()
+    variants = {m.label: (m.algo, m.hyperparams, m.seeds) for m in cpu.methods[6:]}
+    assert variants == {
+        "mpac_nonrobust": ("mpac", {"robust": False}, (0,)),
+        "mpac_fixed": ("mpac", {"weighting": "fixed"}, (0,)),
+        "mpac_cost_expectation": ("mpac", {"cost_risk": "expectation"}, (0,)),
+    }
+    assert len(cpu.jobs()) == 6 * 5 + 3 and cpu.n_timesteps == 100_000
+    assert all(job.n_episodes() == 21 * 3 for job in cpu.jobs())
+
+    paper = ROOT / "protocols" / "paper.yml"
+    argv = [str(paper), "--dry-run", "--updates-per-second", "5", "-o", str(tmp_path / "r"), "--n-jobs", "10"]
+    assert load_script("reproduce").main(argv) == 0
+    out = capsys.readouterr().out
+    for method in METHODS:
+        for task in PAPER_TASKS:
+            for seed in range(5):
+                assert f"  [todo] {method}/{task}/seed {seed}\n" in out
+    assert "Protocol paper" in out and "Jobs (165):" in out and out.count("  [todo] ") == 165
+    # Table 2: 500k steps, 10k initial random steps, then 3000-step phases each followed by 3000 updates
+    assert "| mpac | WalkerWalk-RWRL | 5 | 492000 | 713000 | 5.00 | - | 27.33 | 136.7 |" in out
+    assert "Total: 4510.0 core-hours for 165 jobs" in out and "at least 451.0 h with 10 jobs" in out
+    assert "env steps not counted" in out
+    assert "-params 'policy_kwargs:dict(net_arch=[256, 256, 256])' batch_size:256" in out
+    assert not (tmp_path / "r").exists()  # a dry run writes nothing
+
+
+# --------------------------------------------------------------------------- running a protocol
+def test_two_job_protocol_end_to_end_rerun_and_refusals(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    reproduce = load_script("reproduce")
+    protocol = write_protocol(tmp_path / "tiny.yml")
+    argv = [str(protocol), "-o", "res", "-f", "logs", "--n-jobs", "2"]
+    assert reproduce.main(argv) == 0
+    out = capsys.readouterr().out
+    assert "2 jobs, 0 finished, 2 to run" in out and "2 jobs finished now, 0 failed" in out
+    assert "| MPO | 100.0 [" in out and "| MPAC (fixed weights) |" in out
+    check_job_rows(tmp_path / "res")
+    settings = json.loads((tmp_path / "res" / "episodes" / f"{KEYS[1]}.settings.json").read_text())
+    assert settings["max_episode_steps"] == 10 and settings["episodes"] == 3
+    assert settings["job"]["hyperparams"]["weighting"] == "fixed" and settings["job"]["n_timesteps"] == 200
+    assert settings["commands"]["train"].startswith("python scripts/train.py --algo mpac")
+    assert settings["versions"]["torch"]
+    # small files only in the results folder: no models, no buffers, no staging left
+    names = sorted(str(p.relative_to(tmp_path / "res")) for p in (tmp_path / "res").rglob("*") if p.is_file())
+    assert not any(n.endswith((".zip", ".pkl")) or ".staging" in n for n in names)
+    assert "protocol.yml" in names and "report/table1.md" in names and "report/fig4_robustness.png" in names
+    assert (tmp_path / "logs" / KEYS[0] / "mpo" / f"{ENV}_1" / f"{ENV}.zip").is_file()
+
+    # the report is what scripts/report.py writes from the committed episode CSVs, byte for byte
+    command = reproduce.report_command(load_protocol(protocol), Path("res"))
+    assert command[:5] == ["python", "scripts/report.py", "res/episodes", "-o", "res/report"]
+    assert load_script("report").main([*command[2:4], "again", *command[5:]]) == 0
+    for name in ("table1.md", "table1.csv", "ranks.csv", "report.md"):
+        assert (tmp_path / "again" / name).read_bytes() == (tmp_path / "res" / "report" / name).read_bytes()
+    capsys.readouterr()
+
+    before = {key: (tmp_path / "res" / "episodes" / f"{key}.csv").stat().st_mtime_ns for key in KEYS}
+    assert reproduce.main(argv) == 0  # nothing to do: no job runs, the report is written again
+    out = capsys.readouterr().out
+    assert "2 jobs, 2 finished, 0 to run" in out and out.count("[skip]") == 2
+    assert before == {key: (tmp_path / "res" / "episodes" / f"{key}.csv").stat().st_mtime_ns for key in KEYS}
+    assert reproduce.main([*argv, "--dry-run", "--updates-per-second", "10"]) == 0
+    assert "[done] mpo/CartpoleSwingup-RWRL/seed 0" in capsys.readouterr().out
+
+    # an edited protocol is refused where it disagrees with finished results, naming the difference
+    assert reproduce.main([str(write_protocol(tmp_path / "tiny.yml", n_timesteps=300)), *argv[1:]]) == 2
+    err = capsys.readouterr().err
+    assert f"res/episodes/{KEYS[0]}.csv was made with other settings (n_timesteps: 200 then, 300 now)" in err
+    assert "write to another results folder (-o)" in err
+    write_protocol(tmp_path / "tiny.yml")
+    (tmp_path / "res" / "episodes" / "crpo_x_seed0.csv").write_text("algo\n")
+    assert reproduce.main(argv) == 2
+    assert "holds results of jobs this protocol does not have: crpo_x_seed0.csv" in capsys.readouterr().err
+
+
+def test_killed_mid_job_resumes_without_lost_or_duplicated_rows(tmp_path):
+    protocol = write_protocol(tmp_path / "tiny.yml")
+    command = [
+        sys.executable,
+        str(ROOT / "scripts" / "reproduce.py"),
+        str(protocol),
+        "-o",
+        "res",
+        "-f",
+        "logs",
+    ]
+    command += ["--n-jobs", "1", "--no-report"]
+    first_csv = tmp_path / "res" / "episodes" / f"{KEYS[0]}.csv"
+    second_train_dir = tmp_path / "logs" / KEYS[1]
+    process = subprocess.Popen(
+        command, cwd=tmp_path, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    try:
+        deadline = time.time() + 120
+        while not (first_csv.is_file() and second_train_dir.is_dir()) and time.time() < deadline:
+            assert process.poll() is None, "reproduce.py ended before it could be killed in its second job"
+            time.sleep(0.02)
+    finally:
+        os.killpg(process.pid, signal.SIGKILL)  # the driver and its job's process
+        process.wait()
+    assert first_csv.is_file() and not (tmp_path / "res" / "episodes" / f"{KEYS[1]}.csv").exists()
+    first = first_csv.read_bytes(), first_csv.stat().st_ino
+    # what a kill in the middle of the evaluation would leave: some rows staged (and counted nowhere)
+    staged = tmp_path / "res" / ".staging" / KEYS[1] / f"mpac_fixed_{ENV}.csv"
+    staged.parent.mkdir(parents=True, exist_ok=True)
+    staged.write_text(
+        "algo,env,seed,parameter,value,episode\nmpac_fixed,CartpoleSwingup-RWRL,0,pole_length,1.0,0\n"
+    )
+
+    result = subprocess.run(command[:-1], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "2 jobs, 1 finished, 1 to run" in result.stdout
+    assert f"[skip] mpo/{ENV}/seed 0: finished already" in result.stdout
+    assert (first_csv.read_bytes(), first_csv.stat().st_ino) == first  # never redone
+    check_job_rows(tmp_path / "res")
+    log = (tmp_path / "logs" / "job_logs" / f"{KEYS[1]}.log").read_text()
+    assert (
+        log.count("#### reproduce.py job start") == 2 and "removing the leftovers of an unfinished run" in log
+    )
+    assert (tmp_path / "logs" / "job_logs" / f"{KEYS[0]}.log").read_text().count(
+        "#### reproduce.py job start"
+    ) == 1
+    assert not (tmp_path / "res" / ".staging" / KEYS[1]).exists()
+    assert "| MPAC (fixed weights) |" in result.stdout
+
+
+def test_ray_backend_runs_the_jobs_on_a_local_ray_instance(tmp_path):
+    pytest.importorskip("ray")
+    protocol = write_protocol(tmp_path / "tiny.yml")
+    command = [
+        sys.executable,
+        str(ROOT / "scripts" / "reproduce.py"),
+        str(protocol),
+        "-o",
+        "res",
+        "-f",
+        "logs",
+    ]
+    command += ["--backend", "ray", "--n-jobs", "1"]  # a new local instance with 1 CPU: one job at a time
+    env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"} | {"RAY_USAGE_STATS_ENABLED": "0"}
+    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=300, env=env)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "2 jobs finished now, 0 failed" in result.stdout and "| MPAC (fixed weights) |" in result.stdout
+    check_job_rows(tmp_path / "res")
+
+
+# --------------------------------------------------------------------------- committed results
+COMMITTED = ROOT / "results" / "cpu_cartpole"
+
+
+@pytest.mark.skipif(
+    not (COMMITTED / "report" / "table1.md").is_file(), reason="results/cpu_cartpole has no report yet"
+)
+def test_committed_report_is_what_the_report_code_computes_from_the_committed_csvs(tmp_path):
+    from sb3_mpac.evaluation.report import make_report
+
+    protocol = load_protocol(COMMITTED / "protocol.yml")
+    make_report(
+        COMMITTED / "episodes",
+        tmp_path,
+        reference=protocol.report["reference"],
+        cost_limit=protocol.evaluation["cost_limit"],
+        reps=protocol.report["reps"],
+        seed=protocol.report["seed"],
+    )
+    for name in ("table1.md", "table1.csv", "ranks.csv", "report.md"):
+        assert (tmp_path / name).read_bytes() == (COMMITTED / "report" / name).read_bytes(), name
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == sorted(
+        p.name for p in (COMMITTED / "report").glob("*.png")
+    )
