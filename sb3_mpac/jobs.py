@@ -5,10 +5,10 @@ jobs of a protocol file). A :class:`ProcessJob` is one command line run as
 ``<python> <argv...>`` with its output appended to a log file; :func:`run_jobs` runs a list of them:
 
 - ``backend="local"``: ``n_jobs`` subprocesses at a time (a thread pool waits on them);
-- ``backend="ray"``: one Ray task (``num_cpus=1``) per job, which starts the same subprocess on the
-  worker it lands on. The workers must see the same files (a shared file system): the jobs read and
-  write their folders directly. :func:`init_ray` connects to a cluster (``address="auto"`` or
-  ``"host:port"``) or starts a local one.
+- ``backend="ray"``: one Ray task (``num_cpus=1``, ``num_gpus=gpus_per_job``) per job, which starts
+  the same subprocess on the worker it lands on. The workers must see the same files (a shared file
+  system): the jobs read and write their folders directly. :func:`init_ray` connects to a cluster
+  (``address="auto"`` or ``"host:port"``) or starts a local one.
 
 This module is imported by Ray's workers (the task function and the job class must be importable
 there, not defined in a script), so it depends on the standard library only.
@@ -154,10 +154,10 @@ def init_ray(address: str | None = None, num_cpus: int | None = None) -> Any:
 
 
 def _run_ray(
-    jobs: Sequence[ProcessJob], on_done: Callable[[ProcessJob, int, float], None]
+    jobs: Sequence[ProcessJob], on_done: Callable[[ProcessJob, int, float], None], gpus_per_job: float
 ) -> list[tuple[int, float]]:
     ray = import_ray()
-    remote = ray.remote(num_cpus=1)(run_process_job)
+    remote = ray.remote(num_cpus=1, num_gpus=gpus_per_job)(run_process_job)
     refs = {remote.remote(job): i for i, job in enumerate(jobs)}
     results: list[tuple[int, float]] = [(0, 0.0)] * len(jobs)
     pending = list(refs)
@@ -180,6 +180,7 @@ def run_jobs(
     backend: str = "local",
     n_jobs: int = 1,
     on_done: Callable[[ProcessJob, int, float], None] = announce,
+    gpus_per_job: float = 0.0,
 ) -> list[tuple[int, float]]:
     """
     Run jobs, each in its own process; a failed job does not stop the others.
@@ -188,6 +189,7 @@ def run_jobs(
     :param backend: ``"local"`` (``n_jobs`` at a time) or ``"ray"`` (call :func:`init_ray` first)
     :param n_jobs: local jobs at a time
     :param on_done: called with ``(job, exit code, seconds)`` as each job ends (default: a line printed)
+    :param gpus_per_job: Ray only: GPUs each task asks for (fractions share a GPU; 0: none)
     :return: ``(exit code, seconds)`` of each job, in the order of ``jobs``
     """
     if backend not in BACKENDS:
@@ -196,6 +198,8 @@ def run_jobs(
         raise ValueError(f"n_jobs must be >= 1, got {n_jobs}")
     if not jobs:
         return []
+    if gpus_per_job < 0:
+        raise ValueError(f"gpus_per_job must be >= 0, got {gpus_per_job}")
     if backend == "ray":
-        return _run_ray(jobs, on_done)
+        return _run_ray(jobs, on_done, gpus_per_job)
     return _run_local(jobs, n_jobs, on_done)

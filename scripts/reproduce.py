@@ -52,8 +52,9 @@ the Zoo's evaluations, the grid) at the measured env speed.
 
 ``--backend local`` runs ``--n-jobs`` jobs at a time as subprocesses; ``--backend ray`` makes each
 job a Ray task (``num_cpus=1``) on the cluster at ``--address`` (``auto``, ``host:port``), or on a
-new local Ray instance with ``--n-jobs`` CPUs when no address is given. Ray's workers must see the
-same repository and folders (a shared file system). ``pip install 'sb3_mpac[ray]'``.
+new local Ray instance with ``--n-jobs`` CPUs when no address is given; ``--gpus-per-job`` makes
+each task ask for (a share of) a GPU, for protocols that train on ``device: cuda`` / ``auto``. Ray's
+workers must see the same repository and folders (a shared file system). ``pip install 'sb3_mpac[ray]'``.
 """
 
 from __future__ import annotations
@@ -106,6 +107,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=os.cpu_count() or 1,
         help="jobs at a time (local backend, or the CPUs of a local Ray instance; default: cores)",
+    )
+    parser.add_argument(
+        "--gpus-per-job",
+        type=float,
+        default=0.0,
+        help="Ray: GPUs each job asks for (e.g. 0.25: four jobs share a GPU; default 0)",
     )
     parser.add_argument("--dry-run", action="store_true", help="print the jobs and a compute estimate only")
     parser.add_argument(
@@ -468,6 +475,8 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--n-jobs must be >= 1, got {args.n_jobs}")
         if args.timing_seconds <= 0:
             raise ValueError(f"--timing-seconds must be > 0, got {args.timing_seconds}")
+        if args.gpus_per_job < 0:
+            raise ValueError(f"--gpus-per-job must be >= 0, got {args.gpus_per_job}")
         if args.steps_per_second is not None and args.steps_per_second <= 0:
             raise ValueError(f"--steps-per-second must be > 0, got {args.steps_per_second}")
     except ValueError as e:  # ProtocolError is one
@@ -520,7 +529,7 @@ def main(argv: list[str] | None = None) -> int:
                 ray = init_ray(args.address, num_cpus=args.n_jobs if args.address is None else None)
                 started_ray = True
             try:
-                codes = run_jobs(processes, args.backend, args.n_jobs)
+                codes = run_jobs(processes, args.backend, args.n_jobs, gpus_per_job=args.gpus_per_job)
             finally:
                 if started_ray:
                     ray.shutdown()
