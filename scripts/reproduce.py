@@ -297,6 +297,9 @@ def run_job_here(spec: dict[str, Any]) -> int:
     settings = {
         **(read_settings(staged) or {}),  # cost_limit, eval_seed, max_episode_steps: what report.py checks
         "job": job.settings(),
+        # the hyperparameters the Zoo was given: zoo_hyperparams/<algo>.yml's entry with the protocol's
+        # (a record; only "job" is compared when a rerun decides whether the results still hold)
+        "zoo_hyperparams": job.zoo_hyperparams(),
         "episodes": n_rows,
         "commands": {
             "train": shlex.join(["python", "scripts/train.py", *train_argv]),

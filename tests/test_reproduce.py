@@ -243,6 +243,9 @@ def test_two_job_protocol_end_to_end_rerun_and_refusals(tmp_path, capsys, monkey
     assert settings["job"]["hyperparams"]["weighting"] == "fixed" and settings["job"]["n_timesteps"] == 200
     assert settings["commands"]["train"].startswith("python scripts/train.py --algo mpac")
     assert settings["versions"]["torch"]
+    assert (
+        settings["zoo_hyperparams"]["weighting"] == "fixed" and settings["zoo_hyperparams"]["gamma"] == 0.99
+    )
     # small files only in the results folder: no models, no buffers, no staging left
     names = sorted(str(p.relative_to(tmp_path / "res")) for p in (tmp_path / "res").rglob("*") if p.is_file())
     assert not any(n.endswith((".zip", ".pkl")) or ".staging" in n for n in names)
