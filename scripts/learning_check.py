@@ -1,13 +1,13 @@
 """Learning check: this package's MPO, CRPO and MPAC side by side with Stable-Baselines3's SAC.
 
 Every method gets the same networks (2 x 64), batch (256) and update ratio on each task, several seeds,
-and a deterministic evaluation at fixed steps. The package runs with its defaults (on a CPU: the fused
-kernels when they build), as a user gets it. Tasks:
+and a deterministic evaluation at fixed steps. The package runs with its defaults, as a user gets it;
+``mpo_acme`` is MPO with Acme's target schedule instead of the paper's EMA, shown beside it. Tasks:
 
-- ``pendulum``: ``Pendulum-v1`` (SAC and MPO);
-- ``pointmass``: ``PointMass-v0`` (hold a 2-D point mass at the origin, gamma 0.9; SAC and MPO);
+- ``pendulum``: ``Pendulum-v1`` (SAC, MPO, MPO with Acme's targets);
+- ``pointmass``: ``PointMass-v0`` (hold a 2-D point mass at the origin, gamma 0.9; the same three);
 - ``cartpole_cost``: ``CartpoleSwingup-RWRL`` with reward = -cost (keep the cart inside its 0.6 m zone;
-  SAC and MPO);
+  the same three);
 - ``cartpole``: ``CartpoleSwingup-RWRL`` itself (SAC, MPO, CRPO with ``cost_limit=0``, i.e. always
   minimizing cost, and MPAC with its defaults).
 
@@ -54,11 +54,16 @@ SMALL = dict(learning_starts=1000, train_freq=100, gradient_steps=50)
 LARGE = dict(learning_starts=5000, train_freq=1000, gradient_steps=500)
 TASKS = {
     "pendulum": Task(
-        "Pendulum-v1", 10_000, 2_000, 5, ("sac", "mpo"), dict(SMALL, gradient_steps=100, gamma=0.99)
+        "Pendulum-v1",
+        10_000,
+        2_000,
+        5,
+        ("sac", "mpo", "mpo_acme"),
+        dict(SMALL, gradient_steps=100, gamma=0.99),
     ),
-    "pointmass": Task("PointMass-v0", 8_000, 2_000, 5, ("sac", "mpo"), dict(SMALL, gamma=0.9)),
+    "pointmass": Task("PointMass-v0", 8_000, 2_000, 5, ("sac", "mpo", "mpo_acme"), dict(SMALL, gamma=0.9)),
     "cartpole_cost": Task(
-        "CartpoleSwingup-RWRL", 30_000, 5_000, 3, ("sac", "mpo"), dict(LARGE, gamma=0.99), True
+        "CartpoleSwingup-RWRL", 30_000, 5_000, 3, ("sac", "mpo", "mpo_acme"), dict(LARGE, gamma=0.99), True
     ),
     "cartpole": Task(
         "CartpoleSwingup-RWRL",
@@ -72,8 +77,14 @@ TASKS = {
 }
 #: Shared by every method: networks and batch
 COMMON = dict(batch_size=256, policy_kwargs=dict(net_arch=[64, 64]))
-#: Per-method arguments on top of the task's settings
-METHOD_ARGS = {"crpo": dict(cost_limit=0.0)}
+#: Per-method arguments on top of the task's settings. ``mpo_acme``: MPO with Acme's target schedule
+#: (target networks copied every 100 updates, the E-step on the target critics) instead of the
+#: paper's EMA (tau = 0.005), shown beside the default
+METHOD_ARGS = {
+    "crpo": dict(cost_limit=0.0),
+    "mpo_acme": dict(tau=1.0, target_update_interval=100, e_step_critic="target"),
+}
+LABELS = {"mpo_acme": "MPO (Acme targets)"}
 
 
 class MinusCost(gym.Wrapper):
@@ -128,7 +139,7 @@ def build(method: str, task: Task, seed: int, overrides: dict[str, Any], normali
         )
     if method == "sac":
         return SAC("MlpPolicy", env, **kwargs)
-    classes = {"mpo": MPO, "crpo": CRPO, "mpac": MPAC}
+    classes = {"mpo": MPO, "mpo_acme": MPO, "crpo": CRPO, "mpac": MPAC}
     return classes[method]("MlpPolicy", env, **kwargs, **overrides)
 
 
@@ -322,7 +333,7 @@ def plot(out: Path, task_names: list[str]) -> Path:
             values = [[p[1] for r in runs for p in r["curve"] if p[0] == s] for s in steps]
             mean = np.array([np.mean(v) for v in values])
             low, high = np.array([np.min(v) for v in values]), np.array([np.max(v) for v in values])
-            (line,) = ax.plot(steps, mean, marker="o", ms=3, label=method.upper())
+            (line,) = ax.plot(steps, mean, marker="o", ms=3, label=LABELS.get(method, method.upper()))
             ax.fill_between(steps, low, high, color=line.get_color(), alpha=0.2)
         ax.set_title(f"{task_name} ({TASKS[task_name].env_id})", fontsize=9)
         ax.set_xlabel("env steps")
@@ -352,7 +363,7 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--tasks", default=",".join(TASKS), help=f"comma-separated subset of {list(TASKS)}")
-    parser.add_argument("--methods", default="sac,mpo,crpo,mpac", help="comma-separated subset")
+    parser.add_argument("--methods", default="sac,mpo,mpo_acme,crpo,mpac", help="comma-separated subset")
     parser.add_argument("--seeds", default="0,1,2", help="comma-separated seeds")
     parser.add_argument(
         "--jobs", type=int, default=os.cpu_count() or 1, help="jobs in parallel (1 thread each)"
