@@ -194,3 +194,21 @@ def test_td_targets_are_clipped_to_what_the_rewards_allow(clip):
     losses, _, guard_range = model._critic_step(obs, data, next_obs, noise)
     th.testing.assert_close(losses, expected_losses)
     th.testing.assert_close(guard_range, th.cat([raw.amin(dim=1), raw.amax(dim=1)]))
+
+
+def test_td_policy_draws_the_next_actions():
+    # td_policy="online": the next actions come from the policy being trained (Eq. 29's pi(s')), not the
+    # target actor; the same noise, so swapping the two actors' roles gives the same targets
+    model = noisy_model()
+    with th.no_grad():
+        for p in model.actor.parameters():
+            p.add_(th.randn_like(p))  # the online actor now differs from the target actor
+    target_policy = targets_of(model, seed=5)
+    model.td_policy = "online"
+    online_policy = targets_of(model, seed=5)
+    assert not th.allclose(target_policy, online_policy)
+    model.actor_target.load_state_dict(model.actor.state_dict())
+    model.td_policy = "target"
+    th.testing.assert_close(targets_of(model, seed=5), online_policy)
+    with pytest.raises(ValueError, match="td_policy must be 'target' or 'online', got 'behaviour'"):
+        MPAC("MlpPolicy", SafePointMassEnv(), **{**TINY, "td_policy": "behaviour"})

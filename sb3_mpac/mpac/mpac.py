@@ -205,6 +205,9 @@ class MPAC(OffPolicyAlgorithm):
     :param n_action_samples: Actions N sampled per state from the target actor in the E-step
     :param e_step_critic: Which critics score the E-step's sampled actions (and give the cost
         estimate): ``"target"`` (Acme, the RAMU reference) or ``"online"`` (the critics just updated)
+    :param td_policy: Which policy draws the TD targets' next actions a' ~ pi(s'): ``"target"`` (the
+        target actor: Acme, the RAMU reference) or ``"online"`` (the policy being trained, as Eq. 29
+        writes Q(s', pi(s')), and as SAC does)
     :param target_action_samples: Next actions K drawn from the target actor per (perturbed) next
         state; the target critic's values are averaged over them before the risk measure, so that
         the risk is over the perturbed models of E_{a' ~ pi}[Q(s', a')] (Eq. 7-8), not over action noise
@@ -316,6 +319,7 @@ class MPAC(OffPolicyAlgorithm):
         perturbation_epsilon: float = 0.1,
         n_action_samples: int = 20,
         e_step_critic: str = "online",
+        td_policy: str = "target",
         target_action_samples: int = 1,
         shared_target_noise: bool = True,
         clip_critic_actions: bool = True,
@@ -388,6 +392,7 @@ class MPAC(OffPolicyAlgorithm):
         self.perturbation_epsilon = perturbation_epsilon
         self.n_action_samples = n_action_samples
         self.e_step_critic = e_step_critic
+        self.td_policy = td_policy
         self.target_action_samples = target_action_samples
         self.shared_target_noise = shared_target_noise
         self.clip_critic_actions = clip_critic_actions
@@ -477,6 +482,8 @@ class MPAC(OffPolicyAlgorithm):
             positive("perturbation_epsilon", self.perturbation_epsilon, allow_zero=True)
         if self.e_step_critic not in ("target", "online"):
             raise ValueError(f"e_step_critic must be 'target' or 'online', got {self.e_step_critic!r}")
+        if self.td_policy not in ("target", "online"):
+            raise ValueError(f"td_policy must be 'target' or 'online', got {self.td_policy!r}")
         if self.safety not in SAFETY_MODES:
             raise ValueError(f"safety must be one of {SAFETY_MODES}, got {self.safety!r}")
         if self.weighting not in WEIGHTINGS:
@@ -862,7 +869,8 @@ class MPAC(OffPolicyAlgorithm):
         if action_noise.shape[1] != n_samples * batch:
             action_noise = action_noise.unsqueeze(1).expand(k, n_samples, batch, -1)
             action_noise = action_noise.reshape(k, n_samples * batch, -1)
-        next_actions = self._critic_actions(self.actor_target.sample(flat, k, noise=action_noise))
+        policy = self.actor if self.td_policy == "online" else self.actor_target
+        next_actions = self._critic_actions(policy.sample(flat, k, noise=action_noise))
         # K action batches per state: row k * (n * B) + j goes with next state j
         q_next = self.critic_target.heads(flat, next_actions.reshape(k * n_samples * batch, -1))
         q_next = self._twin_reduce(q_next).view(-1, k, n_samples, batch).mean(dim=1)  # (H, n, B)
