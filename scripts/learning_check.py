@@ -2,12 +2,13 @@
 
 Every method gets the same networks (2 x 64), batch (256) and update ratio on each task, several seeds,
 and a deterministic evaluation at fixed steps. The package runs with its defaults, as a user gets it;
-``mpo_acme`` is MPO with Acme's target schedule instead of the paper's EMA, shown beside it. Tasks:
+``mpo_tau`` (target EMA tau = 0.02 instead of the paper's 0.005) and ``mpo_acme`` (Acme's target
+schedule) are shown beside it. Tasks:
 
-- ``pendulum``: ``Pendulum-v1`` (SAC, MPO, MPO with Acme's targets);
-- ``pointmass``: ``PointMass-v0`` (hold a 2-D point mass at the origin, gamma 0.9; the same three);
+- ``pendulum``: ``Pendulum-v1`` (SAC and the three MPOs);
+- ``pointmass``: ``PointMass-v0`` (hold a 2-D point mass at the origin, gamma 0.9; the same four);
 - ``cartpole_cost``: ``CartpoleSwingup-RWRL`` with reward = -cost (keep the cart inside its 0.6 m zone;
-  the same three);
+  the same four);
 - ``cartpole``: ``CartpoleSwingup-RWRL`` itself (SAC, MPO, CRPO with ``cost_limit=0``, i.e. always
   minimizing cost, and MPAC with its defaults).
 
@@ -58,12 +59,20 @@ TASKS = {
         10_000,
         2_000,
         5,
-        ("sac", "mpo", "mpo_acme"),
+        ("sac", "mpo", "mpo_tau", "mpo_acme"),
         dict(SMALL, gradient_steps=100, gamma=0.99),
     ),
-    "pointmass": Task("PointMass-v0", 8_000, 2_000, 5, ("sac", "mpo", "mpo_acme"), dict(SMALL, gamma=0.9)),
+    "pointmass": Task(
+        "PointMass-v0", 8_000, 2_000, 5, ("sac", "mpo", "mpo_tau", "mpo_acme"), dict(SMALL, gamma=0.9)
+    ),
     "cartpole_cost": Task(
-        "CartpoleSwingup-RWRL", 30_000, 5_000, 3, ("sac", "mpo", "mpo_acme"), dict(LARGE, gamma=0.99), True
+        "CartpoleSwingup-RWRL",
+        30_000,
+        5_000,
+        3,
+        ("sac", "mpo", "mpo_tau", "mpo_acme"),
+        dict(LARGE, gamma=0.99),
+        True,
     ),
     "cartpole": Task(
         "CartpoleSwingup-RWRL",
@@ -77,14 +86,15 @@ TASKS = {
 }
 #: Shared by every method: networks and batch
 COMMON = dict(batch_size=256, policy_kwargs=dict(net_arch=[64, 64]))
-#: Per-method arguments on top of the task's settings. ``mpo_acme``: MPO with Acme's target schedule
-#: (target networks copied every 100 updates, the E-step on the target critics) instead of the
-#: paper's EMA (tau = 0.005), shown beside the default
+#: Per-method arguments on top of the task's settings. Beside the default MPO (the paper's target EMA,
+#: tau = 0.005): ``mpo_tau``, a 4x faster EMA (tau = 0.02), and ``mpo_acme``, Acme's target schedule
+#: (target networks copied every 100 updates, the E-step on the target critics)
 METHOD_ARGS = {
     "crpo": dict(cost_limit=0.0),
+    "mpo_tau": dict(tau=0.02),
     "mpo_acme": dict(tau=1.0, target_update_interval=100, e_step_critic="target"),
 }
-LABELS = {"mpo_acme": "MPO (Acme targets)"}
+LABELS = {"mpo_tau": "MPO (tau 0.02)", "mpo_acme": "MPO (Acme targets)"}
 
 
 class MinusCost(gym.Wrapper):
@@ -139,7 +149,7 @@ def build(method: str, task: Task, seed: int, overrides: dict[str, Any], normali
         )
     if method == "sac":
         return SAC("MlpPolicy", env, **kwargs)
-    classes = {"mpo": MPO, "mpo_acme": MPO, "crpo": CRPO, "mpac": MPAC}
+    classes = {"mpo": MPO, "mpo_tau": MPO, "mpo_acme": MPO, "crpo": CRPO, "mpac": MPAC}
     return classes[method]("MlpPolicy", env, **kwargs, **overrides)
 
 
@@ -363,7 +373,9 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--tasks", default=",".join(TASKS), help=f"comma-separated subset of {list(TASKS)}")
-    parser.add_argument("--methods", default="sac,mpo,mpo_acme,crpo,mpac", help="comma-separated subset")
+    parser.add_argument(
+        "--methods", default="sac,mpo,mpo_tau,mpo_acme,crpo,mpac", help="comma-separated subset"
+    )
     parser.add_argument("--seeds", default="0,1,2", help="comma-separated seeds")
     parser.add_argument(
         "--jobs", type=int, default=os.cpu_count() or 1, help="jobs in parallel (1 thread each)"

@@ -166,7 +166,10 @@ class Reference:
                 for b in range(batch):
                     values = sorted((float(s[b]) for s in samples), reverse=is_cost)  # worst first
                     rho[b] = sum(wi * vi for wi, vi in zip(w, values, strict=True))
-                targets.append(rewards[h] + gamma * (1.0 - data.dones[:, 0]) * rho)
+                target = rewards[h] + gamma * (1.0 - data.dones[:, 0]) * rho
+                if model.clip_td_targets:  # SafePointMass: every reward and the cost in [0, 1]
+                    target = target.clamp(0.0, 1.0 / (1.0 - gamma))
+                targets.append(target)
         # --- critic step
         losses = []
         for h in range(m + 1):
@@ -232,6 +235,11 @@ class Reference:
         dual_loss = (alpha_mean * (bound_mean - kl_mean.detach())).sum()
         dual_loss = dual_loss + (alpha_std * (bound_std - kl_std.detach())).sum()
         (actor_loss + dual_loss).backward()
+        if model.max_grad_norm is not None:  # the actor's gradient, clipped to its global norm
+            with th.no_grad():
+                norm = th.sqrt(sum(p.grad.square().sum() for p in self.actor.values()))
+                for p in self.actor.values():
+                    p.grad.mul_(min(1.0, model.max_grad_norm / (float(norm) + 1e-6)))
         self._step(list(self.actor.values()), lr, adam=not self.sgd)
         self._step([self.raw_mean, self.raw_std], model.dual_lr, adam=True)
         # --- EMA targets
@@ -301,7 +309,7 @@ def run_and_compare(model: MPAC, n_updates: int = 2) -> list[dict[str, float]]:
         expected = reference.update(batch, seed=100 + index)
         for name, value in expected.items():
             rtol = 1e-3 if name.startswith("temperature") else 1e-4
-            assert logged[f"train/{name}"] == pytest.approx(value, rel=rtol, abs=1e-6), name
+            assert logged[f"train/{name}"] == pytest.approx(value, rel=rtol, abs=1e-6), (name, index)
         for name, p in model.critic.named_parameters():
             th.testing.assert_close(p.detach(), reference.critic[name].detach(), rtol=1e-4, atol=2e-5)
         # The targets move by tau * step only: a tighter tolerance, or a wrong EMA would pass

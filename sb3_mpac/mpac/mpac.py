@@ -332,7 +332,7 @@ class MPAC(OffPolicyAlgorithm):
         init_dual_kl_std: float = 100.0,
         init_temperature: float = 1.0,
         dual_lr: float = 0.01,
-        max_grad_norm: float | None = None,
+        max_grad_norm: float | None = 0.5,
         critic_max_grad_norm: float | None = None,
         influence_tau: float = 0.1,
         influence_iters: int = 1,
