@@ -20,7 +20,7 @@ name: cpu_cartpole
 description: CartpoleSwingup-RWRL, all six methods x 5 seeds x 100k steps, 2 x 64 networks, and the MPAC ablations
 tasks: [CartpoleSwingup-RWRL]
 methods: [mpo, crpo, dr, vdsafe, ramu, mpac]
-seeds: 5
+seeds: [10, 11, 12, 13, 14]   # not the seeds the configuration was chosen on (0-2)
 n_timesteps: 100000
 
 # PLACEHOLDER, TO BE CHOSEN: the configuration shared by every method (one network size and update
@@ -41,15 +41,15 @@ variants:
   mpac_nonrobust:
     algo: mpac
     hyperparams: {robust: false}
-    seeds: 1
+    seeds: [10]
   mpac_fixed:
     algo: mpac
     hyperparams: {weighting: fixed}
-    seeds: 1
+    seeds: [10]
   mpac_cost_expectation:
     algo: mpac
     hyperparams: {cost_risk: expectation}
-    seeds: 1
+    seeds: [10]
 
 training:
   eval_freq: 10000      # the Zoo's evaluation during training (3 nominal episodes), Table 2

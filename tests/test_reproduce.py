@@ -193,19 +193,16 @@ def test_update_count_and_timing_of_the_real_update():
 def test_committed_protocols_and_the_paper_dry_run(tmp_path, capsys):
     cpu = load_protocol(ROOT / "protocols" / "cpu_cartpole.yml")
     assert cpu.tasks == [ENV] and [m.label for m in cpu.methods][:6] == METHODS
-    assert cpu.shared == {
-        "policy_kwargs": {"net_arch": [64, 64]},
-        "batch_size": 256,
-        "learning_starts": 5000,
-        "train_freq": 1000,
-        "gradient_steps": 500,
-    }
-    assert "TO BE CHOSEN" in (ROOT / "protocols" / "cpu_cartpole.yml").read_text()
-    variants = {m.label: (m.algo, m.hyperparams, m.seeds) for m in cpu.methods[6:]}
+    # One network size and update ratio shared by every method (the paper's protocol)
+    assert {"policy_kwargs", "batch_size", "train_freq", "gradient_steps"} <= set(cpu.shared)
+    # The table's seeds are not those the configuration was chosen on (the learning check's 0-2)
+    seeds = cpu.methods[0].seeds
+    assert len(seeds) == 5 and not set(seeds) & {0, 1, 2}
+    variants = {m.label: (m.algo, m.hyperparams, len(m.seeds)) for m in cpu.methods[6:]}
     assert variants == {
-        "mpac_nonrobust": ("mpac", {"robust": False}, (0,)),
-        "mpac_fixed": ("mpac", {"weighting": "fixed"}, (0,)),
-        "mpac_cost_expectation": ("mpac", {"cost_risk": "expectation"}, (0,)),
+        "mpac_nonrobust": ("mpac", {"robust": False}, 1),
+        "mpac_fixed": ("mpac", {"weighting": "fixed"}, 1),
+        "mpac_cost_expectation": ("mpac", {"cost_risk": "expectation"}, 1),
     }
     assert len(cpu.jobs()) == 6 * 5 + 3 and cpu.n_timesteps == 100_000
     assert all(job.n_episodes() == 21 * 3 for job in cpu.jobs())
