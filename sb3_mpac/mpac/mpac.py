@@ -899,7 +899,7 @@ class MPAC(OffPolicyAlgorithm):
             self.critic.optimizer.zero_grad(set_to_none=True)
             head_losses.sum().backward()
             if self.critic_max_grad_norm is not None:
-                th.nn.utils.clip_grad_norm_(self.critic.parameters(), self.critic_max_grad_norm, foreach=True)
+                th.nn.utils.clip_grad_norm_(self.critic.parameters(), self.critic_max_grad_norm)
             self.critic.optimizer.step()
         return head_losses.detach(), q_means, target_range
 
@@ -976,7 +976,7 @@ class MPAC(OffPolicyAlgorithm):
             self.dual_optimizer.zero_grad(set_to_none=True)
             (actor_loss + dual_loss).backward()
             if self.max_grad_norm is not None:
-                th.nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm, foreach=True)
+                th.nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
             self.actor.optimizer.step()
             self.dual_optimizer.step()
             if self.safety == "lagrangian":
