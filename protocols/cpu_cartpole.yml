@@ -23,10 +23,14 @@ methods: [mpo, crpo, dr, vdsafe, ramu, mpac]
 seeds: [10, 11, 12, 13, 14]   # not the seeds the configuration was chosen on (0-2)
 n_timesteps: 100000
 
-# PLACEHOLDER, TO BE CHOSEN: the configuration shared by every method (one network size and update
-# ratio for all, as the paper does) has not been chosen for this scale yet. These values are the
-# laptop-size setting of the learning check on the swing-up (2 x 64 networks, batch 256, 5000
-# random steps, then phases of 1000 env steps each followed by 500 updates).
+# The configuration shared by every method (one network size and update ratio for all, as the paper
+# does): the swing-up setting of scripts/learning_check.py (2 x 64 networks, batch 256, 5000 random
+# steps, then phases of 1000 env steps each followed by 500 updates; the paper's learning rates, KL
+# bounds, tau and gamma). Chosen on the learning check's seeds 0-2 (docs/learning_check in the
+# repository), not on this table's seeds: MPO's nominal return at 100k steps 710, 792, 803 (SAC with
+# the same settings: 624 mean), about 13 minutes per MPO job on one core. It is the only configuration
+# tried at 100k steps; MPAC (its slowest method, about 2.5x MPO's update time) is estimated at about
+# 25 minutes per job, inside the 30-minute budget.
 shared:
   policy_kwargs: {net_arch: [64, 64]}
   batch_size: 256
