@@ -276,18 +276,15 @@ def test_two_job_protocol_end_to_end_rerun_and_refusals(tmp_path, capsys, monkey
     assert "holds results of jobs this protocol does not have: crpo_x_seed0.csv" in capsys.readouterr().err
 
 
+def reproduce_command(protocol: Path, *options: str) -> list[str]:
+    """``python scripts/reproduce.py <protocol> -o res -f logs <options>`` (run in tmp_path)."""
+    script = str(ROOT / "scripts" / "reproduce.py")
+    return [sys.executable, script, str(protocol), "-o", "res", "-f", "logs", *options]
+
+
 def test_killed_mid_job_resumes_without_lost_or_duplicated_rows(tmp_path):
     protocol = write_protocol(tmp_path / "tiny.yml")
-    command = [
-        sys.executable,
-        str(ROOT / "scripts" / "reproduce.py"),
-        str(protocol),
-        "-o",
-        "res",
-        "-f",
-        "logs",
-    ]
-    command += ["--n-jobs", "1", "--no-report"]
+    command = reproduce_command(protocol, "--n-jobs", "1", "--no-report")
     first_csv = tmp_path / "res" / "episodes" / f"{KEYS[0]}.csv"
     second_train_dir = tmp_path / "logs" / KEYS[1]
     process = subprocess.Popen(
@@ -330,16 +327,8 @@ def test_killed_mid_job_resumes_without_lost_or_duplicated_rows(tmp_path):
 def test_ray_backend_runs_the_jobs_on_a_local_ray_instance(tmp_path):
     pytest.importorskip("ray")
     protocol = write_protocol(tmp_path / "tiny.yml")
-    command = [
-        sys.executable,
-        str(ROOT / "scripts" / "reproduce.py"),
-        str(protocol),
-        "-o",
-        "res",
-        "-f",
-        "logs",
-    ]
-    command += ["--backend", "ray", "--n-jobs", "1"]  # a new local instance with 1 CPU: one job at a time
+    # a new local instance with 1 CPU: one job at a time
+    command = reproduce_command(protocol, "--backend", "ray", "--n-jobs", "1")
     env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"} | {"RAY_USAGE_STATS_ENABLED": "0"}
     result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=300, env=env)
     assert result.returncode == 0, result.stdout + result.stderr
