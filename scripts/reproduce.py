@@ -375,7 +375,7 @@ def report_command(protocol: Protocol, out: Path) -> list[str]:
         "--reference",
         r["reference"],
         "--cost-limit",
-        f"{protocol.evaluation['cost_limit']:g}",
+        repr(float(protocol.evaluation["cost_limit"])),  # (exact: the report runs with this argument)
         "--reps",
         str(r["reps"]),
         "--seed",
@@ -548,29 +548,10 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     if args.no_report:
         return 0
-    from sb3_mpac.evaluation.report import make_report
-
+    # The report is scripts/report.py itself, run with the command it prints
     command = report_command(protocol, out)
-    print(
-        f"\nReport of {out / EPISODES} into {out / REPORT} (the same as: {shlex.join(command)})", flush=True
-    )
-    try:
-        report = make_report(
-            out / EPISODES,
-            out / REPORT,
-            reference=protocol.report["reference"],
-            cost_limit=protocol.evaluation["cost_limit"],
-            reps=protocol.report["reps"],
-            seed=protocol.report["seed"],
-        )
-    except ValueError as e:
-        print(f"report failed: {e}", file=sys.stderr)
-        return 1
-    print(report["markdown"])
-    for note in report["notes"]:
-        print(f"note: {note}")
-    print(f"Report written to {out / REPORT}/ (report.md, table1.md, table1.csv, figures)")
-    return 0
+    print(f"\nReport of {out / EPISODES} into {out / REPORT}: {shlex.join(command)}", flush=True)
+    return 0 if load_script(SCRIPTS / "report.py").main(command[2:]) == 0 else 1
 
 
 if __name__ == "__main__":
