@@ -63,7 +63,7 @@ import re
 import statistics
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -224,20 +224,8 @@ class ProtocolJob:
         return _json_normal({"label": self.label, **self.train_settings(), "evaluation": evaluation})
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-able form (the job's process gets it on its command line)."""
-        return _json_normal(
-            {
-                "protocol": self.protocol,
-                "label": self.label,
-                "algo": self.algo,
-                "env_id": self.env_id,
-                "seed": self.seed,
-                "n_timesteps": self.n_timesteps,
-                "hyperparams": self.hyperparams,
-                "training": self.training,
-                "evaluation": self.evaluation,
-            }
-        )
+        """JSON-able form: the dataclass's fields (the job's process gets it on its command line)."""
+        return _json_normal(asdict(self))
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ProtocolJob:
