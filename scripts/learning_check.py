@@ -53,24 +53,24 @@ class Task:
 
 SMALL = dict(learning_starts=1000, train_freq=100, gradient_steps=50)
 LARGE = dict(learning_starts=5000, train_freq=1000, gradient_steps=500)
+#: The methods of the small tasks: SAC, MPO and MPO with other target schedules (METHOD_ARGS)
+WITH_MPO_VARIANTS = ("sac", "mpo", "mpo_tau", "mpo_acme")
 TASKS = {
     "pendulum": Task(
         "Pendulum-v1",
         10_000,
         2_000,
         5,
-        ("sac", "mpo", "mpo_tau", "mpo_acme"),
+        WITH_MPO_VARIANTS,
         dict(SMALL, gradient_steps=100, gamma=0.99),
     ),
-    "pointmass": Task(
-        "PointMass-v0", 8_000, 2_000, 5, ("sac", "mpo", "mpo_tau", "mpo_acme"), dict(SMALL, gamma=0.9)
-    ),
+    "pointmass": Task("PointMass-v0", 8_000, 2_000, 5, WITH_MPO_VARIANTS, dict(SMALL, gamma=0.9)),
     "cartpole_cost": Task(
         "CartpoleSwingup-RWRL",
         30_000,
         5_000,
         3,
-        ("sac", "mpo", "mpo_tau", "mpo_acme"),
+        WITH_MPO_VARIANTS,
         dict(LARGE, gamma=0.99),
         True,
     ),
