@@ -607,9 +607,10 @@ class MPAC(OffPolicyAlgorithm):
         ranges = self._declared_ranges()
         guard_bounds = target_bounds(ranges, self.gamma, self.q_bound_tolerance)
         self._target_bounds = th.tensor(guard_bounds, device=device)
-        # The interval the rewards allow, no tolerance (infinite where no range is declared)
+        # The interval the rewards allow, no tolerance (infinite where no range is declared; no clip at
+        # all when no head has a declared range)
         self._clip_bounds = None
-        if self.clip_td_targets:
+        if self.clip_td_targets and any(r is not None for r in ranges):
             self._clip_bounds = th.tensor(target_bounds(ranges, self.gamma, 0.0), device=device).unsqueeze(2)
         if self.normalize_values and self._value_scale is None:
             self._value_scale = ValueScale(m + 1)
