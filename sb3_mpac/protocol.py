@@ -57,6 +57,7 @@ from __future__ import annotations
 import copy
 import functools
 import inspect
+import itertools
 import json
 import math
 import re
@@ -324,25 +325,29 @@ class Protocol:
     report: dict[str, Any]
 
     def jobs(self) -> list[ProtocolJob]:
-        """One job per (method, task, seed): methods in file order, then tasks, then seeds."""
+        """
+        One job per (method, task, seed), seed by seed: every method and task of the first seed, then
+        of the second, ... (methods and tasks in file order), so that a run stopped part way has every
+        method on its first seeds rather than some methods on all seeds and others on none.
+        """
+        seeds = list(dict.fromkeys(seed for method in self.methods for seed in method.seeds))
         jobs = []
-        for method in self.methods:
-            hyperparams = {**self.shared, **method.hyperparams}
-            for env_id in self.tasks:
-                for seed in method.seeds:
-                    jobs.append(
-                        ProtocolJob(
-                            self.name,
-                            method.label,
-                            method.algo,
-                            env_id,
-                            seed,
-                            self.n_timesteps,
-                            copy.deepcopy(hyperparams),
-                            dict(self.training),
-                            dict(self.evaluation),
-                        )
+        for seed, env_id, method in itertools.product(seeds, self.tasks, self.methods):
+            if seed in method.seeds:
+                hyperparams = {**self.shared, **method.hyperparams}
+                jobs.append(
+                    ProtocolJob(
+                        self.name,
+                        method.label,
+                        method.algo,
+                        env_id,
+                        seed,
+                        self.n_timesteps,
+                        copy.deepcopy(hyperparams),
+                        dict(self.training),
+                        dict(self.evaluation),
                     )
+                )
         return jobs
 
 

@@ -176,6 +176,13 @@ def test_hyperparameters_reach_the_zoo_as_python_literals():
     ]
 
 
+def test_jobs_run_seed_by_seed_so_a_stopped_run_has_every_method_on_its_first_seeds():
+    data = {**TINY, "methods": ["mpo", "crpo"], "seeds": [3, 1]}
+    data["variants"] = {"mpac_fixed": {"algo": "mpac", "hyperparams": {"weighting": "fixed"}, "seeds": [1]}}
+    order = [(job.seed, job.label) for job in parse_protocol(data, "p.yml").jobs()]
+    assert order == [(3, "mpo"), (3, "crpo"), (1, "mpo"), (1, "crpo"), (1, "mpac_fixed")]
+
+
 def test_update_count_and_timing_of_the_real_update():
     # SB3: ceil(n / train_freq) rollouts, each followed by its updates once past learning_starts
     assert count_updates(100_000, 5000, 1000, 500) == 95 * 500
