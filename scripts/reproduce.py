@@ -393,7 +393,7 @@ def dry_run(
     protocol: Protocol, jobs: list[ProtocolJob], status: dict[str, str], args: argparse.Namespace
 ) -> int:
     """Print the plan and the compute estimate."""
-    from sb3_mpac.protocol import Speed, estimate_compute, measure_speed
+    from sb3_mpac.estimate import Speed, estimate_compute, measure_speed
 
     print("\nMethods:")
     for method in protocol.methods:

@@ -1,5 +1,6 @@
-"""scripts/reproduce.py and sb3_mpac.protocol: protocol checks, dry run, a 2-job protocol end to end,
-resume after a kill mid-job, the Ray backend, and the committed report against the committed CSVs."""
+"""scripts/reproduce.py, sb3_mpac.protocol and sb3_mpac.estimate: protocol checks, dry run, a 2-job
+protocol end to end, resume after a kill mid-job, the Ray backend, and the committed report against the
+committed CSVs."""
 
 from __future__ import annotations
 
@@ -16,15 +17,8 @@ import pytest
 import yaml
 from script_loader import load_script
 
-from sb3_mpac.protocol import (
-    ProtocolError,
-    count_updates,
-    job_updates,
-    load_protocol,
-    measure_speed,
-    parse_protocol,
-    python_literal,
-)
+from sb3_mpac.estimate import count_updates, job_updates, measure_speed
+from sb3_mpac.protocol import ProtocolError, load_protocol, parse_protocol, python_literal
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = "CartpoleSwingup-RWRL"
