@@ -4,7 +4,8 @@ Example::
 
     python scripts/report.py results/ -o report/
 
-Writes ``table1.md``, ``table1.csv``, ``ranks.csv``, ``report.md`` and the figures
+Writes ``table1.md``, ``table1.csv``, ``ranks.csv``, ``nominal.csv`` (each seed at the unperturbed
+value), ``report.md`` and the figures
 (``fig1_iqm.png``, ``fig2_rank_distribution.png``, ``fig3_dynamic_vs_fixed.png`` when the
 results hold a dynamic/fixed pair, ``fig4_robustness.png``, ``fig5_rank_by_env.png``).
 See :mod:`sb3_mpac.evaluation.report` for the statistics.
@@ -55,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"note: {note}")
     print(f"\nReport written to {args.out}/:")
     for name, path in out["files"].items():
-        print(f"  {name:10s} {path}")
+        print(f"  {name:11s} {path}")
     return 0
 
 

@@ -36,7 +36,8 @@ What the results folder ``-o`` (default ``results/<protocol name>``) holds, smal
     episodes/<label>_<env>_seed<S>.csv             one row per episode (evaluate.py's columns)
     episodes/<label>_<env>_seed<S>.settings.json   what the job ran with: protocol settings, the
                                                    train/evaluate commands, versions, durations
-    report/                                        table1.md, table1.csv, ranks.csv, report.md, fig*.png
+    report/                                        table1.md, table1.csv, ranks.csv, nominal.csv,
+                                                   report.md, fig*.png
 
 Models, the Zoo's run folders and the job logs go to ``-f/--log-folder`` (default
 ``logs/reproduce/<protocol name>``; ``<logs>/job_logs/<job>.log``), which git ignores. A finished

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from sb3_mpac.evaluation.perturbed import BASE_COLUMNS
-from sb3_mpac.evaluation.report import FIGURES, load_results, make_report
+from sb3_mpac.evaluation.report import FIGURES, episode_cells, load_results, make_report, nominal_table
 
 ROOT = Path(__file__).resolve().parent.parent
 GRID = {"EnvA": ("pole_length", [0.9, 1.0, 1.1]), "EnvB": ("torso_length", [0.2, 0.3])}
@@ -122,6 +122,28 @@ def test_known_safety_normalization_iqm_and_every_figure(results, tmp_path):
     ranks = __import__("pandas").read_csv(out["files"]["ranks_csv"])
     assert set(ranks.loc[ranks.algo == "mpac_fixed", "reward_rank"]) == {3}
     assert len(ranks) == 3 * 5
+
+
+def test_nominal_table_has_each_seed_at_the_unperturbed_value_and_counts_seeds_within_budget(
+    results, tmp_path
+):
+    cells = episode_cells(load_results(results))
+    frame, lines = nominal_table(cells, ["mpo", "mpac", "mpac_fixed"], {"EnvA": 1.0}, cost_limit=100)
+    # EnvA, value 1.0 is the 2nd value (MPO 200); MPAC's factors there are 2 (seed 0) and 5 (seed 1)
+    mpac = frame[frame.algo == "mpac"]
+    assert list(mpac.seed) == [0, 1] and list(mpac["return"]) == pytest.approx([400.0, 1000.0])
+    assert list(mpac.cost) == pytest.approx([75.0, 75.0]) and mpac.within_budget.all()
+    assert set(frame.env) == {"EnvA"} and list(dict.fromkeys(frame.algo)) == ["mpo", "mpac", "mpac_fixed"]
+    assert (
+        "| MPAC | EnvA | pole_length = 1 | 0: 400, 1: 1000 | 0: 75, 1: 75 | 700.0 | 2 of 2 seeds |" in lines
+    )
+    _, lines = nominal_table(cells, ["mpo", "mpac"], {"EnvA": 1.0}, cost_limit=60)
+    assert "| MPO | EnvA | pole_length = 1 | 0: 200, 1: 200 | 0: 50, 1: 50 | 200.0 | 2 of 2 seeds |" in lines
+    assert lines[-1].endswith("| 700.0 | 0 of 2 seeds |")
+    # the synthetic envs have no registered test range: the report says so instead of guessing a nominal
+    out = make_report(results, tmp_path / "report", reps=50)
+    assert any("EnvA has no registered test range" in n for n in out["notes"])
+    assert "## The nominal task" in (tmp_path / "report" / "report.md").read_text()
 
 
 def test_missing_reference_is_refused(results, tmp_path):

@@ -19,6 +19,9 @@ Statistics follow Agarwal et al. (2021) through ``rliable``:
   independently, so envs may hold different numbers of cells).
 - Ranks (Figures 2 and 5): within each (env, value) seen by every method, methods are ranked
   by their mean return over seeds (1 = highest) and by their mean cost (1 = lowest).
+- The nominal task: each training seed's mean return and cost at the unperturbed value of the
+  tested parameter (``nominal.csv``, and a table in ``report.md``), and how many seeds keep the
+  budget there.
 - Dynamic vs fixed weights (Figure 3): a method labelled ``<name>_fixed`` (evaluate with
   ``--label mpac_fixed`` a run trained with ``-params weighting:"'fixed'"``) is paired with
   ``<name>``; without such a pair, ``mpac`` is paired with ``vdsafe`` (the paper's
@@ -673,6 +676,66 @@ def table1_markdown(summary: dict[str, MethodSummary], cost_limit: float, refere
     return "\n".join(lines)
 
 
+def nominal_values(envs: Sequence[str], parameters: dict[str, str]) -> tuple[dict[str, float], list[str]]:
+    """
+    The unperturbed value of each env's tested parameter (its Table 4 nominal), where the env has one.
+
+    :param envs: env ids
+    :param parameters: env -> the parameter its results vary
+    :return: ``{env: nominal}`` and a note per env left out
+    """
+    from sb3_mpac.envs import test_perturbation
+
+    nominal, notes = {}, []
+    for env in envs:
+        try:
+            param, _, _, value = test_perturbation(env)
+        except (ValueError, KeyError):
+            notes.append(f"nominal table: {env} has no registered test range, so no nominal value")
+            continue
+        if param != parameters[env]:
+            notes.append(f"nominal table: {env}'s results vary {parameters[env]}, its test range is {param}")
+            continue
+        nominal[env] = float(value)
+    return nominal, notes
+
+
+def nominal_table(
+    cells: pd.DataFrame, methods: Sequence[str], nominal: dict[str, float], cost_limit: float
+) -> tuple[pd.DataFrame, list[str]]:
+    """
+    Each method's cells at the nominal value of each env: per seed, the mean return and cost over the
+    episodes, and whether that cost is within the budget (the unperturbed task, before any robustness).
+
+    :param cells: from :func:`episode_cells`
+    :param methods: method order
+    :param nominal: env -> nominal value of its parameter
+    :param cost_limit: episode budget B
+    :return: one row per (method, env, seed) and the Markdown table (one line per method and env)
+    """
+    at = [cells[(cells["env"] == env) & np.isclose(cells["value"], value)] for env, value in nominal.items()]
+    at = pd.concat(at) if at else cells.iloc[:0]
+    frame = at.assign(within_budget=at["cost"] <= cost_limit)[
+        ["algo", "env", "parameter", "value", "seed", "return", "cost", "within_budget", "episodes"]
+    ]
+    frame = frame.sort_values(["env", "seed"], kind="stable")
+    frame = pd.concat([frame[frame["algo"] == m] for m in methods]) if len(frame) else frame
+    lines = [
+        f"| Method | Env | Value | Return per seed | Cost per seed | Mean return | Cost <= {cost_limit:g} |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for (m, env), group in frame.groupby(["algo", "env"], sort=False):
+        seeds = [int(seed) for seed in group["seed"]]
+        per_seed = [f"{seed}: {ret:.0f}" for seed, ret in zip(seeds, group["return"], strict=True)]
+        costs = [f"{seed}: {cost:.0f}" for seed, cost in zip(seeds, group["cost"], strict=True)]
+        lines.append(
+            f"| {display_name(m)} | {env} | {group['parameter'].iloc[0]} = {group['value'].iloc[0]:g} | "
+            f"{', '.join(per_seed)} | {', '.join(costs)} | {group['return'].mean():.1f} | "
+            f"{int(group['within_budget'].sum())} of {len(group)} seeds |"
+        )
+    return frame.reset_index(drop=True), lines
+
+
 def make_report(
     results: Sequence[str | os.PathLike] | str | os.PathLike,
     out_dir: str | os.PathLike,
@@ -743,6 +806,15 @@ def make_report(
             "Figure 3 not drawn: no dynamic/fixed pair (<name> and <name>_fixed, or mpac and vdsafe)"
         )
 
+    parameters = {env: group["parameter"].iloc[0] for env, group in cells.groupby("env")}
+    nominal, missing = nominal_values(envs, parameters)
+    notes += missing
+    nominal_rows, nominal_lines = nominal_table(cells, order, nominal, cost_limit)
+    files["nominal_csv"] = out / "nominal.csv"
+    nominal_rows.to_csv(files["nominal_csv"], index=False)
+    if nominal and nominal_rows.empty:
+        notes.append(f"nominal table: no results at the nominal values {nominal}")
+
     provenance = ["| Method | Env | Parameter | Seeds | Values | Episodes |", "|---|---|---|---|---|---|"]
     for m in order:
         for env, group in cells[cells["algo"] == m].groupby("env"):
@@ -758,6 +830,13 @@ def make_report(
         "## Table 1",
         "",
         markdown,
+        "",
+        "## The nominal task",
+        "",
+        "Each training seed at the unperturbed value (mean over its episodes); the last column counts",
+        "the seeds whose mean episode cost is within the budget.",
+        "",
+        *nominal_lines,
         "",
         "## What each number rests on",
         "",
