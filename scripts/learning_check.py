@@ -332,7 +332,10 @@ def plot(out: Path, task_names: list[str]) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(task_names), figsize=(4.2 * len(task_names), 3.4), squeeze=False)
+    # one colour per method across the panels
+    methods = list(dict.fromkeys(m for task in TASKS.values() for m in task.methods))
+    colors = dict(zip(methods, plt.rcParams["axes.prop_cycle"].by_key()["color"] * 2, strict=False))
+    fig, axes = plt.subplots(1, len(task_names), figsize=(max(6.0, 4.2 * len(task_names)), 3.4), squeeze=False)
     for ax, task_name in zip(axes[0], task_names, strict=True):
         results = load_results(out, task_name)
         for method in TASKS[task_name].methods:
@@ -343,8 +346,9 @@ def plot(out: Path, task_names: list[str]) -> Path:
             values = [[p[1] for r in runs for p in r["curve"] if p[0] == s] for s in steps]
             mean = np.array([np.mean(v) for v in values])
             low, high = np.array([np.min(v) for v in values]), np.array([np.max(v) for v in values])
-            (line,) = ax.plot(steps, mean, marker="o", ms=3, label=LABELS.get(method, method.upper()))
-            ax.fill_between(steps, low, high, color=line.get_color(), alpha=0.2)
+            label, color = LABELS.get(method, method.upper()), colors[method]
+            ax.plot(steps, mean, marker="o", ms=3, color=color, label=label)
+            ax.fill_between(steps, low, high, color=color, alpha=0.2)
         ax.set_title(f"{task_name} ({TASKS[task_name].env_id})", fontsize=9)
         ax.set_xlabel("env steps")
         ax.set_ylabel("-episode cost" if TASKS[task_name].reward_is_minus_cost else "episode return")
