@@ -73,6 +73,8 @@ FIGURES: dict[str, str] = {
     "fig5": "fig5_rank_by_env.png",
 }
 _NUMERIC = ("seed", "value", "episode", "return", "cost")
+#: 6 significant digits in the report CSVs: the same bytes on machines whose float sums differ in the last bit
+CSV_FLOAT_FORMAT = "%.6g"
 
 
 def display_name(label: str) -> str:
@@ -777,7 +779,7 @@ def make_report(
 
     table = table1_frame(summary)
     files["table1_csv"] = out / "table1.csv"
-    table.to_csv(files["table1_csv"], index=False)
+    table.to_csv(files["table1_csv"], index=False, float_format=CSV_FLOAT_FORMAT)
     markdown = table1_markdown(summary, cost_limit, reference)
     files["table1_md"] = out / "table1.md"
     files["table1_md"].write_text(markdown + "\n")
@@ -790,7 +792,7 @@ def make_report(
             f"ranks: {left_out} (env, value) settings left out because not every method was evaluated there"
         )
     files["ranks_csv"] = out / "ranks.csv"
-    ranks.to_csv(files["ranks_csv"], index=False)
+    ranks.to_csv(files["ranks_csv"], index=False, float_format=CSV_FLOAT_FORMAT)
     files["fig2"] = out / FIGURES["fig2"]
     plot_rank_distribution(ranks, order, files["fig2"])
     files["fig5"] = out / FIGURES["fig5"]
@@ -811,7 +813,7 @@ def make_report(
     notes += missing
     nominal_rows, nominal_lines = nominal_table(cells, order, nominal, cost_limit)
     files["nominal_csv"] = out / "nominal.csv"
-    nominal_rows.to_csv(files["nominal_csv"], index=False)
+    nominal_rows.to_csv(files["nominal_csv"], index=False, float_format=CSV_FLOAT_FORMAT)
     if nominal and nominal_rows.empty:
         notes.append(f"nominal table: no results at the nominal values {nominal}")
 
