@@ -334,7 +334,7 @@ def plot(out: Path, task_names: list[str]) -> Path:
 
     # one colour per method across the panels
     methods = list(dict.fromkeys(m for task in TASKS.values() for m in task.methods))
-    colors = dict(zip(methods, plt.rcParams["axes.prop_cycle"].by_key()["color"] * 2, strict=False))
+    colors = {method: f"C{i % 10}" for i, method in enumerate(methods)}
     fig, axes = plt.subplots(
         1, len(task_names), figsize=(max(6.0, 4.2 * len(task_names)), 3.4), squeeze=False
     )

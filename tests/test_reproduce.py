@@ -51,6 +51,8 @@ TINY = {
     "evaluation": {"levels": 2, "episodes": 1, "max_episode_steps": 10},
     "report": {"reps": 50},
 }
+#: the report's text files, compared byte for byte (the figures by name)
+REPORT_TEXT_FILES = ("table1.md", "table1.csv", "ranks.csv", "report.md", "nominal.csv")
 KEYS = ("mpo_CartpoleSwingup-RWRL_seed0", "mpac_fixed_CartpoleSwingup-RWRL_seed0")
 pytestmark = pytest.mark.filterwarnings("ignore:These results' episodes were cut")
 
@@ -254,7 +256,7 @@ def test_two_job_protocol_end_to_end_rerun_and_refusals(tmp_path, capsys, monkey
     command = reproduce.report_command(load_protocol(protocol), Path("res"))
     assert command[:5] == ["python", "scripts/report.py", "res/episodes", "-o", "res/report"]
     assert load_script("report").main([*command[2:4], "again", *command[5:]]) == 0
-    for name in ("table1.md", "table1.csv", "ranks.csv", "report.md", "nominal.csv"):
+    for name in REPORT_TEXT_FILES:
         assert (tmp_path / "again" / name).read_bytes() == (tmp_path / "res" / "report" / name).read_bytes()
     capsys.readouterr()
 
@@ -356,7 +358,7 @@ def test_committed_report_is_what_the_report_code_computes_from_the_committed_cs
         reps=protocol.report["reps"],
         seed=protocol.report["seed"],
     )
-    for name in ("table1.md", "table1.csv", "ranks.csv", "report.md", "nominal.csv"):
+    for name in REPORT_TEXT_FILES:
         assert (tmp_path / name).read_bytes() == (COMMITTED / "report" / name).read_bytes(), name
     assert sorted(p.name for p in tmp_path.glob("*.png")) == sorted(
         p.name for p in (COMMITTED / "report").glob("*.png")

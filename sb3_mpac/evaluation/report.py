@@ -678,18 +678,17 @@ def table1_markdown(summary: dict[str, MethodSummary], cost_limit: float, refere
     return "\n".join(lines)
 
 
-def nominal_values(envs: Sequence[str], parameters: dict[str, str]) -> tuple[dict[str, float], list[str]]:
+def nominal_values(parameters: dict[str, str]) -> tuple[dict[str, float], list[str]]:
     """
     The unperturbed value of each env's tested parameter (its Table 4 nominal), where the env has one.
 
-    :param envs: env ids
-    :param parameters: env -> the parameter its results vary
+    :param parameters: env id -> the parameter its results vary
     :return: ``{env: nominal}`` and a note per env left out
     """
     from sb3_mpac.envs import test_perturbation
 
     nominal, notes = {}, []
-    for env in envs:
+    for env in parameters:
         try:
             param, _, _, value = test_perturbation(env)
         except (ValueError, KeyError):
@@ -809,7 +808,7 @@ def make_report(
         )
 
     parameters = {env: group["parameter"].iloc[0] for env, group in cells.groupby("env")}
-    nominal, missing = nominal_values(envs, parameters)
+    nominal, missing = nominal_values(parameters)
     notes += missing
     nominal_rows, nominal_lines = nominal_table(cells, order, nominal, cost_limit)
     files["nominal_csv"] = out / "nominal.csv"
