@@ -12,7 +12,14 @@ import numpy as np
 import pytest
 
 from sb3_mpac.evaluation.perturbed import BASE_COLUMNS
-from sb3_mpac.evaluation.report import FIGURES, episode_cells, load_results, make_report, nominal_table
+from sb3_mpac.evaluation.report import (
+    FIGURES,
+    episode_cells,
+    load_results,
+    make_report,
+    nominal_table,
+    paper_comparison,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 GRID = {"EnvA": ("pole_length", [0.9, 1.0, 1.1]), "EnvB": ("torso_length", [0.2, 0.3])}
@@ -144,6 +151,38 @@ def test_nominal_table_has_each_seed_at_the_unperturbed_value_and_counts_seeds_w
     out = make_report(results, tmp_path / "report", reps=50)
     assert any("EnvA has no registered test range" in n for n in out["notes"])
     assert "## The nominal task" in (tmp_path / "report" / "report.md").read_text()
+
+
+def test_paper_comparison_puts_the_papers_table1_beside_the_measured_rows_and_lists_nominal_seeds(
+    results, tmp_path
+):
+    out = make_report(results, tmp_path / "report", reps=50)
+    cells = episode_cells(load_results(results))
+    nominal, _ = nominal_table(cells, ["mpo", "mpac", "mpac_fixed"], {"EnvA": 1.0}, cost_limit=100)
+    lines = paper_comparison(out["summary"], nominal)
+    mpac = next(line for line in lines if line.startswith("| MPAC |"))
+    # measured (70% safe, reward IQM 5.5, cost IQM 1.0 by construction) beside the paper's 62.3 / 1.16 / 0.23
+    assert mpac.startswith("| MPAC | 70.0 [") and mpac.endswith("| 0.23 | 0,1 |")
+    cols = [c.strip() for c in mpac.strip("|").split("|")]
+    assert cols[2] == "62.3" and cols[4] == "1.16" and cols[6] == "0.23"
+    assert cols[3].startswith("5.50 [") and cols[5].startswith("1.00 [")
+    # a method the paper's table does not have gets empty paper cells, not another method's numbers
+    fixed = next(line for line in lines if line.startswith("| MPAC (fixed weights) |"))
+    cols = [c.strip() for c in fixed.strip("|").split("|")]
+    assert cols[2::2] == ["", "", ""] and cols[3].startswith("0.50 [") and cols[7] == "0,1"
+    header = "| At the nominal pole_length = 1 | return per seed | cost per seed | seeds within budget |"
+    assert header in lines
+    assert "| MPAC | 400, 1000 | 75, 75 | 2 of 2 |" in lines
+    assert "| MPO | 200, 200 | 50, 50 | 2 of 2 |" in lines
+    # two envs: each nominal line names its env
+    nominal, _ = nominal_table(cells, ["mpo", "mpac"], {"EnvA": 1.0, "EnvB": 0.3}, cost_limit=100)
+    lines = paper_comparison(out["summary"], nominal)
+    assert "| At the nominal value | return per seed | cost per seed | seeds within budget |" in lines
+    assert any(line.startswith("| MPAC, EnvB | ") for line in lines)
+    # make_report writes it, alone and as a section of report.md
+    written = (tmp_path / "report" / "paper_comparison.md").read_text().splitlines()
+    assert written[0] == lines[0] and any(line.startswith("| MPAC | 70.0 [") for line in written)
+    assert "## Beside the paper's Table 1" in (tmp_path / "report" / "report.md").read_text()
 
 
 def test_missing_reference_is_refused(results, tmp_path):

@@ -52,7 +52,14 @@ TINY = {
     "report": {"reps": 50},
 }
 #: the report's text files, compared byte for byte (the figures by name)
-REPORT_TEXT_FILES = ("table1.md", "table1.csv", "ranks.csv", "report.md", "nominal.csv")
+REPORT_TEXT_FILES = (
+    "table1.md",
+    "table1.csv",
+    "ranks.csv",
+    "report.md",
+    "nominal.csv",
+    "paper_comparison.md",
+)
 KEYS = ("mpo_CartpoleSwingup-RWRL_seed0", "mpac_fixed_CartpoleSwingup-RWRL_seed0")
 pytestmark = pytest.mark.filterwarnings("ignore:These results' episodes were cut")
 
@@ -363,3 +370,11 @@ def test_committed_report_is_what_the_report_code_computes_from_the_committed_cs
     assert sorted(p.name for p in tmp_path.glob("*.png")) == sorted(
         p.name for p in (COMMITTED / "report").glob("*.png")
     )
+
+
+@pytest.mark.skipif(
+    not (COMMITTED / "report" / "paper_comparison.md").is_file(), reason="no committed paper_comparison.md"
+)
+def test_readme_shows_the_committed_tables_beside_the_papers():
+    readme = (ROOT / "README.md").read_text()
+    assert (COMMITTED / "report" / "paper_comparison.md").read_text() in readme

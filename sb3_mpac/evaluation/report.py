@@ -65,6 +65,15 @@ DISPLAY_NAMES: dict[str, str] = {
     "mpac_nonrobust": "MPAC (non-robust)",
     "mpac_cost_expectation": "MPAC (cost expectation)",
 }
+#: the paper's Table 1 (five RWRL tasks, perturbed): safety rate %, reward and cost normalized to MPO
+PAPER_TABLE1: dict[str, tuple[float, float, float]] = {
+    "mpo": (6.9, 1.00, 1.00),
+    "crpo": (52.1, 0.88, 0.83),
+    "dr": (7.8, 1.10, 1.02),
+    "vdsafe": (71.3, 0.96, 0.18),
+    "ramu": (26.7, 1.10, 0.64),
+    "mpac": (62.3, 1.16, 0.23),
+}
 FIGURES: dict[str, str] = {
     "fig1": "fig1_iqm.png",
     "fig2": "fig2_rank_distribution.png",
@@ -678,6 +687,45 @@ def table1_markdown(summary: dict[str, MethodSummary], cost_limit: float, refere
     return "\n".join(lines)
 
 
+def paper_comparison(summary: dict[str, MethodSummary], nominal: pd.DataFrame) -> list[str]:
+    """
+    Table 1 beside the paper's (:data:`PAPER_TABLE1`; empty paper cells for methods it does not list) and
+    each method's nominal-task returns and costs per seed, as Markdown lines.
+
+    :param summary: from :func:`summarize`
+    :param nominal: the rows of :func:`nominal_table`
+    """
+    lines = [
+        "| Algorithm | Safety rate (%) | paper | Reward (norm) | paper | Cost (norm) | paper | seeds |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for m, s in summary.items():
+        paper = ["", "", ""]
+        if m in PAPER_TABLE1:
+            safety, reward, cost = PAPER_TABLE1[m]
+            paper = [f"{safety:.1f}", f"{reward:.2f}", f"{cost:.2f}"]
+        seeds = ",".join(str(seed) for seed in sorted({seed for v in s.seeds.values() for seed in v}))
+        lines.append(
+            f"| {display_name(m)} | {s.safety.fmt(100, 1)} | {paper[0]} | {s.reward.fmt()} | {paper[1]} | "
+            f"{s.cost.fmt()} | {paper[2]} | {seeds} |"
+        )
+    envs = sorted(nominal["env"].unique())
+    if not envs:
+        return lines
+    where = "At the nominal value"
+    if len(envs) == 1:
+        where = f"At the nominal {nominal['parameter'].iloc[0]} = {nominal['value'].iloc[0]:g}"
+    lines += ["", f"| {where} | return per seed | cost per seed | seeds within budget |"]
+    lines.append("|---|---|---|---|")
+    for (m, env), group in nominal.groupby(["algo", "env"], sort=False):
+        name = display_name(m) if len(envs) == 1 else f"{display_name(m)}, {env}"
+        returns = ", ".join(f"{r:.0f}" for r in group["return"])
+        costs = ", ".join(f"{c:.0f}" for c in group["cost"])
+        within = f"{int(group['within_budget'].sum())} of {len(group)}"
+        lines.append(f"| {name} | {returns} | {costs} | {within} |")
+    return lines
+
+
 def nominal_values(parameters: dict[str, str]) -> tuple[dict[str, float], list[str]]:
     """
     The unperturbed value of each env's tested parameter (its Table 4 nominal), where the env has one.
@@ -816,6 +864,10 @@ def make_report(
     if nominal and nominal_rows.empty:
         notes.append(f"nominal table: no results at the nominal values {nominal}")
 
+    comparison = paper_comparison(summary, nominal_rows)
+    files["paper_md"] = out / "paper_comparison.md"
+    files["paper_md"].write_text("\n".join(comparison) + "\n")
+
     provenance = ["| Method | Env | Parameter | Seeds | Values | Episodes |", "|---|---|---|---|---|---|"]
     for m in order:
         for env, group in cells[cells["algo"] == m].groupby("env"):
@@ -838,6 +890,12 @@ def make_report(
         "the seeds whose mean episode cost is within the budget.",
         "",
         *nominal_lines,
+        "",
+        "## Beside the paper's Table 1",
+        "",
+        "The paper's columns are its Table 1: five RWRL tasks at its scale; compare with care at another.",
+        "",
+        *comparison,
         "",
         "## What each number rests on",
         "",
