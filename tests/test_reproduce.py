@@ -51,6 +51,8 @@ TINY = {
     "evaluation": {"levels": 2, "episodes": 1, "max_episode_steps": 10},
     "report": {"reps": 50},
 }
+#: a hang guard for the subprocess tests, not a speed check (a tiny job took 201 s on a loaded 2-core machine)
+HANG_S = 900
 #: the report's text files, compared byte for byte (the figures by name)
 REPORT_TEXT_FILES = (
     "table1.md",
@@ -301,7 +303,7 @@ def test_killed_mid_job_resumes_without_lost_or_duplicated_rows(tmp_path):
         command, cwd=tmp_path, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
     )
     try:
-        deadline = time.time() + 120
+        deadline = time.time() + HANG_S
         while not (first_csv.is_file() and second_train_dir.is_dir()) and time.time() < deadline:
             assert process.poll() is None, "reproduce.py ended before it could be killed in its second job"
             time.sleep(0.02)
@@ -317,7 +319,7 @@ def test_killed_mid_job_resumes_without_lost_or_duplicated_rows(tmp_path):
         "algo,env,seed,parameter,value,episode\nmpac_fixed,CartpoleSwingup-RWRL,0,pole_length,1.0,0\n"
     )
 
-    result = subprocess.run(command[:-1], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    result = subprocess.run(command[:-1], cwd=tmp_path, capture_output=True, text=True, timeout=HANG_S)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "2 jobs, 1 finished, 1 to run" in result.stdout
     assert f"[skip] mpo/{ENV}/seed 0: finished already" in result.stdout
@@ -340,7 +342,7 @@ def test_ray_backend_runs_the_jobs_on_a_local_ray_instance(tmp_path):
     # a new local instance with 1 CPU: one job at a time
     command = reproduce_command(protocol, "--backend", "ray", "--n-jobs", "1")
     env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"} | {"RAY_USAGE_STATS_ENABLED": "0"}
-    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=300, env=env)
+    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=HANG_S, env=env)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "2 jobs finished now, 0 failed" in result.stdout and "| MPAC (fixed weights) |" in result.stdout
     check_job_rows(tmp_path / "res")
