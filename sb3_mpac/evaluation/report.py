@@ -22,6 +22,9 @@ Statistics follow Agarwal et al. (2021) through ``rliable``:
 - The nominal task: each training seed's mean return and cost at the unperturbed value of the
   tested parameter (``nominal.csv``, and a table in ``report.md``), and how many seeds keep the
   budget there.
+- Beside the paper (``paper_comparison.md``, and a section of ``report.md``): the Table 1 rows next to
+  the paper's Table 1 (:data:`PAPER_TABLE1`; its five tasks at its scale), and the nominal returns
+  and costs per seed.
 - Dynamic vs fixed weights (Figure 3): a method labelled ``<name>_fixed`` (evaluate with
   ``--label mpac_fixed`` a run trained with ``-params weighting:"'fixed'"``) is paired with
   ``<name>``; without such a pair, ``mpac`` is paired with ``vdsafe`` (the paper's
