@@ -13,6 +13,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from script_loader import load_script
@@ -377,6 +378,24 @@ def test_committed_report_is_what_the_report_code_computes_from_the_committed_cs
 @pytest.mark.skipif(
     not (COMMITTED / "report" / "paper_comparison.md").is_file(), reason="no committed paper_comparison.md"
 )
+@pytest.mark.skipif(
+    not (COMMITTED / "training_curves.csv").is_file(), reason="no committed training_curves.csv"
+)
+def test_committed_training_curves_cover_exactly_the_committed_jobs():
+    import pandas as pd
+
+    curves = pd.read_csv(COMMITTED / "training_curves.csv")
+    keys = curves[["label", "env", "seed"]].drop_duplicates().itertuples(index=False)
+    jobs = {f"{label}_{env}_seed{seed}" for label, env, seed in keys}
+    assert jobs == {p.stem for p in (COMMITTED / "episodes").glob("*.csv")}
+    protocol = load_protocol(COMMITTED / "protocol.yml")
+    steps = protocol.training["eval_freq"] * np.arange(
+        1, protocol.n_timesteps // protocol.training["eval_freq"] + 1
+    )
+    for _, run in curves.groupby(["label", "env", "seed"]):
+        assert list(run.timesteps) == list(steps)
+
+
 def test_readme_shows_the_committed_tables_beside_the_papers():
     readme = (ROOT / "README.md").read_text()
     assert (COMMITTED / "report" / "paper_comparison.md").read_text() in readme

@@ -1,0 +1,130 @@
+"""Training curves of a protocol's jobs: the evaluations made during training, per method and seed.
+
+The Zoo's training path evaluates the policy every ``eval_freq`` steps (deterministic episodes on the
+nominal env) and :class:`~sb3_mpac.evaluation.callbacks.CostEvalCallback` saves their returns and costs
+in the run's ``evaluations.npz``. The run folders are large and stay out of git; this module gathers
+those numbers of the finished jobs into one small table (``training_curves.csv``) and draws them
+(``training_curves.png``: return and cost against training steps, one panel per method, one line per
+seed), so that *how* each method got to its final policy is part of the committed record.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from sb3_mpac.evaluation.report import CSV_FLOAT_FORMAT, _plt, display_name, order_methods
+from sb3_mpac.protocol import ProtocolJob
+
+CURVE_COLUMNS = ("label", "env", "seed", "timesteps", "return", "cost", "episodes")
+
+
+def job_evaluations(job: ProtocolJob, train_dir: str | Path) -> pd.DataFrame:
+    """
+    One job's training evaluations from the ``evaluations.npz`` under its Zoo run folder.
+
+    :param job: the protocol job
+    :param train_dir: the job's log folder (``<logs>/<job key>``)
+    :return: one row per evaluation: the mean return and cost over its episodes (cost NaN when the
+        file has no ``costs``, i.e. it was not written by ``CostEvalCallback``)
+    :raises FileNotFoundError: no ``evaluations.npz`` under ``train_dir``
+    :raises ValueError: more than one (which run is the job's would be a guess)
+    """
+    files = sorted(Path(train_dir).glob("**/evaluations.npz"))
+    if not files:
+        raise FileNotFoundError(f"{job.name}: no evaluations.npz under {train_dir}")
+    if len(files) > 1:
+        raise ValueError(
+            f"{job.name}: {len(files)} evaluations.npz under {train_dir}: {[str(f) for f in files]}"
+        )
+    with np.load(files[0]) as data:
+        timesteps, returns = data["timesteps"], data["results"]
+        costs = data["costs"] if "costs" in data.files else np.full_like(returns, np.nan, dtype=float)
+    return pd.DataFrame(
+        {
+            "label": job.label,
+            "env": job.env_id,
+            "seed": job.seed,
+            "timesteps": timesteps.astype(int),
+            "return": returns.mean(axis=1),
+            "cost": costs.mean(axis=1),
+            "episodes": returns.shape[1],
+        },
+        columns=list(CURVE_COLUMNS),
+    )
+
+
+def training_curves(jobs: Sequence[ProtocolJob], train_dirs: Sequence[str | Path]) -> pd.DataFrame:
+    """The evaluations of several jobs (:func:`job_evaluations`), in the jobs' order."""
+    frames = [job_evaluations(job, d) for job, d in zip(jobs, train_dirs, strict=True)]
+    if not frames:
+        return pd.DataFrame(columns=list(CURVE_COLUMNS))
+    return pd.concat(frames, ignore_index=True)
+
+
+def write_curves_csv(curves: pd.DataFrame, path: str | Path) -> None:
+    """``training_curves.csv`` with the report's float format (6 significant digits)."""
+    curves.to_csv(path, index=False, float_format=CSV_FLOAT_FORMAT)
+
+
+def plot_training_curves(
+    curves: pd.DataFrame, path: str | Path, cost_limit: float | None = None, columns: int = 5
+) -> None:
+    """
+    Return and cost of the training evaluations against the steps: for each method (the paper's order,
+    ``columns`` methods per row of panels) a return panel above a cost panel, one line per seed (one
+    colour per seed in every panel); one env per figure (the first one's, when there are several).
+
+    :param curves: from :func:`training_curves`
+    :param path: the PNG
+    :param cost_limit: a dashed budget line in the cost panels
+    :param columns: methods per row
+    """
+    if curves.empty:
+        raise ValueError("No training evaluations to plot")
+    plt = _plt()
+    env = sorted(curves["env"].unique())[0]
+    sub = curves[curves["env"] == env]
+    methods = order_methods(sub["label"].unique())
+    seeds = sorted(sub["seed"].unique())
+    n_cols = min(len(methods), columns)
+    n_blocks = -(-len(methods) // n_cols)
+    fig, axes = plt.subplots(
+        2 * n_blocks, n_cols, figsize=(2.9 * n_cols + 1.2, 4.4 * n_blocks), squeeze=False
+    )
+    top = max(float(sub["return"].max()), 1.0) * 1.05
+    cost_top = max(float(np.nanmax(sub["cost"].to_numpy(dtype=float), initial=0.0)), cost_limit or 0.0, 1.0)
+    handles = {}
+    for i, m in enumerate(methods):
+        ax_return, ax_cost = axes[2 * (i // n_cols), i % n_cols], axes[2 * (i // n_cols) + 1, i % n_cols]
+        for k, seed in enumerate(seeds):
+            run = sub[(sub["label"] == m) & (sub["seed"] == seed)].sort_values("timesteps")
+            if run.empty:
+                continue
+            steps, style = run["timesteps"] / 1000, dict(marker="o", ms=2.5, lw=1, color=f"C{k % 10}")
+            (handles[seed],) = ax_return.plot(steps, run["return"], **style)
+            ax_cost.plot(steps, run["cost"], **style)
+        if cost_limit is not None:
+            ax_cost.axhline(cost_limit, color="k", ls="--", lw=1)
+        ax_return.set_title(display_name(m), fontsize=9)
+        ax_return.set_ylim(0, top)
+        ax_cost.set_ylim(0, cost_top * 1.05)
+        ax_cost.set_xlabel("training steps (k)", fontsize=8)
+        if i % n_cols == 0:
+            ax_return.set_ylabel("evaluation return")
+            ax_cost.set_ylabel("evaluation cost")
+    for i in range(len(methods), n_blocks * n_cols):  # empty slots of the last row
+        axes[2 * (i // n_cols), i % n_cols].axis("off")
+        axes[2 * (i // n_cols) + 1, i % n_cols].axis("off")
+    labels = [f"seed {seed}" for seed in handles]
+    if cost_limit is not None:
+        handles["budget"] = axes[1, 0].lines[-1]
+        labels.append(f"budget {cost_limit:g}")
+    fig.legend(list(handles.values()), labels, loc="upper right", fontsize=8)
+    fig.suptitle(f"{env}: evaluations during training (nominal env, mean over episodes)", fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1 - 1.3 / fig.get_figwidth(), 1))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
