@@ -37,7 +37,9 @@ What the results folder ``-o`` (default ``results/<protocol name>``) holds, smal
     episodes/<label>_<env>_seed<S>.settings.json   what the job ran with: protocol settings, the
                                                    train/evaluate commands, versions, durations
     report/                                        table1.md, table1.csv, ranks.csv, nominal.csv,
-                                                   report.md, fig*.png
+                                                   paper_comparison.md, report.md, fig*.png
+    training_curves.csv, training_curves.png       the evaluations made during training (when the
+                                                   protocol's eval_freq > 0; scripts/training_curves.py)
 
 Models, the Zoo's run folders and the job logs go to ``-f/--log-folder`` (default
 ``logs/reproduce/<protocol name>``; ``<logs>/job_logs/<job>.log``), which git ignores. A finished
@@ -552,7 +554,12 @@ def main(argv: list[str] | None = None) -> int:
     # The report is scripts/report.py itself, run with the command it prints
     command = report_command(protocol, out)
     print(f"\nReport of {out / EPISODES} into {out / REPORT}: {shlex.join(command)}", flush=True)
-    return 0 if load_script(SCRIPTS / "report.py").main(command[2:]) == 0 else 1
+    rc = load_script(SCRIPTS / "report.py").main(command[2:])
+    if protocol.training["eval_freq"] > 0:  # the evaluations made during training, as curves
+        command = ["python", "scripts/training_curves.py", args.protocol, "-o", str(out), "-f", str(logs)]
+        print(f"\nTraining curves: {shlex.join(command)}", flush=True)
+        rc = max(rc, load_script(SCRIPTS / "training_curves.py").main(command[2:]))
+    return 0 if rc == 0 else 1
 
 
 if __name__ == "__main__":

@@ -241,7 +241,9 @@ def test_committed_protocols_and_the_paper_dry_run(tmp_path, capsys):
 def test_two_job_protocol_end_to_end_rerun_and_refusals(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     reproduce = load_script("reproduce")
-    protocol = write_protocol(tmp_path / "tiny.yml")
+    # the Zoo evaluates every 100 steps (1 episode), so the run ends with training curves too
+    training = {**TINY["training"], "eval_freq": 100, "eval_episodes": 1}
+    protocol = write_protocol(tmp_path / "tiny.yml", training=training)
     argv = [str(protocol), "-o", "res", "-f", "logs", "--n-jobs", "2"]
     assert reproduce.main(argv) == 0
     out = capsys.readouterr().out
@@ -261,6 +263,12 @@ def test_two_job_protocol_end_to_end_rerun_and_refusals(tmp_path, capsys, monkey
     assert not any(n.endswith((".zip", ".pkl")) or ".staging" in n for n in names)
     assert "protocol.yml" in names and "report/table1.md" in names and "report/fig4_robustness.png" in names
     assert (tmp_path / "logs" / KEYS[0] / "mpo" / f"{ENV}_1" / f"{ENV}.zip").is_file()
+    curves = __import__("pandas").read_csv(tmp_path / "res" / "training_curves.csv")
+    assert list(zip(curves.label, curves.timesteps, strict=True)) == [("mpo", 100), ("mpo", 200)] + [
+        ("mpac_fixed", 100),
+        ("mpac_fixed", 200),
+    ]
+    assert "training_curves.png" in names
 
     # the report is what scripts/report.py writes from the committed episode CSVs, byte for byte
     command = reproduce.report_command(load_protocol(protocol), Path("res"))
@@ -279,11 +287,12 @@ def test_two_job_protocol_end_to_end_rerun_and_refusals(tmp_path, capsys, monkey
     assert "[done] mpo/CartpoleSwingup-RWRL/seed 0" in capsys.readouterr().out
 
     # an edited protocol is refused where it disagrees with finished results, naming the difference
-    assert reproduce.main([str(write_protocol(tmp_path / "tiny.yml", n_timesteps=300)), *argv[1:]]) == 2
+    edited = write_protocol(tmp_path / "tiny.yml", n_timesteps=300, training=training)
+    assert reproduce.main([str(edited), *argv[1:]]) == 2
     err = capsys.readouterr().err
     assert f"res/episodes/{KEYS[0]}.csv was made with other settings (n_timesteps: 200 then, 300 now)" in err
     assert "write to another results folder (-o)" in err
-    write_protocol(tmp_path / "tiny.yml")
+    write_protocol(tmp_path / "tiny.yml", training=training)
     (tmp_path / "res" / "episodes" / "crpo_x_seed0.csv").write_text("algo\n")
     assert reproduce.main(argv) == 2
     assert "holds results of jobs this protocol does not have: crpo_x_seed0.csv" in capsys.readouterr().err
