@@ -322,6 +322,16 @@ class Protocol:
     evaluation: dict[str, Any]
     report: dict[str, Any]
 
+    @property
+    def default_out(self) -> Path:
+        """The results folder when none is given: ``results/<name>``."""
+        return Path("results") / self.name
+
+    @property
+    def default_logs(self) -> Path:
+        """The jobs' log folder when none is given: ``logs/reproduce/<name>``."""
+        return Path("logs") / "reproduce" / self.name
+
     def jobs(self) -> list[ProtocolJob]:
         """
         One job per (method, task, seed), seed by seed: every method and task of the first seed, then

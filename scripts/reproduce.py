@@ -488,8 +488,8 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:  # ProtocolError is one
         print(f"error: {e}", file=sys.stderr)
         return 2
-    args.out = args.out or str(Path("results") / protocol.name)
-    args.log_folder = args.log_folder or str(Path("logs") / "reproduce" / protocol.name)
+    args.out = args.out or str(protocol.default_out)
+    args.log_folder = args.log_folder or str(protocol.default_logs)
     out, logs = Path(args.out), Path(args.log_folder)
     jobs = protocol.jobs()
     files = {job.key: JobFiles.of(job, out, logs) for job in jobs}

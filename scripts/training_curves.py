@@ -48,15 +48,18 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    out = Path(args.out or Path("results") / protocol.name)
-    logs = Path(args.log_folder or Path("logs") / "reproduce" / protocol.name)
+    out = Path(args.out or protocol.default_out)
+    logs = Path(args.log_folder or protocol.default_logs)
     finished = [job for job in protocol.jobs() if (out / "episodes" / f"{job.key}.csv").is_file()]
     if not finished:
         print(f"error: no finished job in {out / 'episodes'}", file=sys.stderr)
         return 2
     old = pd.read_csv(out / CSV_NAME) if (out / CSV_NAME).is_file() else pd.DataFrame(columns=CURVE_COLUMNS)
     if list(old.columns) != list(CURVE_COLUMNS):
-        print(f"error: {out / CSV_NAME} has columns {list(old.columns)}, expected {list(CURVE_COLUMNS)}")
+        print(
+            f"error: {out / CSV_NAME} has columns {list(old.columns)}, expected {list(CURVE_COLUMNS)}",
+            file=sys.stderr,
+        )
         return 2
     frames, missing = [], []
     for job in finished:
@@ -77,8 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     curves = pd.concat(frames, ignore_index=True)
     write_curves_csv(curves, out / CSV_NAME)
     plot_training_curves(curves, out / PNG_NAME, cost_limit=protocol.evaluation["cost_limit"])
-    n_jobs = len(frames)
-    print(f"{n_jobs} of {len(finished)} finished jobs -> {out / CSV_NAME}, {out / PNG_NAME}")
+    print(f"{len(frames)} of {len(finished)} finished jobs -> {out / CSV_NAME}, {out / PNG_NAME}")
     for name in missing:
         print(f"note: {name}: finished, but no evaluations.npz under {logs} and no rows in {CSV_NAME}")
     return 0

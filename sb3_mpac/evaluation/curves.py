@@ -10,7 +10,6 @@ seed), so that *how* each method got to its final policy is part of the committe
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -57,14 +56,6 @@ def job_evaluations(job: ProtocolJob, train_dir: str | Path) -> pd.DataFrame:
     )
 
 
-def training_curves(jobs: Sequence[ProtocolJob], train_dirs: Sequence[str | Path]) -> pd.DataFrame:
-    """The evaluations of several jobs (:func:`job_evaluations`), in the jobs' order."""
-    frames = [job_evaluations(job, d) for job, d in zip(jobs, train_dirs, strict=True)]
-    if not frames:
-        return pd.DataFrame(columns=list(CURVE_COLUMNS))
-    return pd.concat(frames, ignore_index=True)
-
-
 def write_curves_csv(curves: pd.DataFrame, path: str | Path) -> None:
     """``training_curves.csv`` with the report's float format (6 significant digits)."""
     curves.to_csv(path, index=False, float_format=CSV_FLOAT_FORMAT)
@@ -78,7 +69,7 @@ def plot_training_curves(
     ``columns`` methods per row of panels) a return panel above a cost panel, one line per seed (one
     colour per seed in every panel); one env per figure (the first one's, when there are several).
 
-    :param curves: from :func:`training_curves`
+    :param curves: the rows of :func:`job_evaluations` of the jobs to draw
     :param path: the PNG
     :param cost_limit: a dashed budget line in the cost panels
     :param columns: methods per row
