@@ -13,6 +13,7 @@ from toolchain import needs_cpu_toolchain
 
 from sb3_mpac.envs.toy import SafePointMassEnv
 from sb3_mpac.mpac import MPAC
+from sb3_mpac.mpac.policies import MIN_STD
 
 TINY = dict(
     learning_starts=50,
@@ -58,6 +59,7 @@ def test_learns_and_logs_every_quantity(tmp_path):
         "train/dual_kl_std",
         "train/kl_mean",
         "train/kl_std",
+        "train/policy_std",
         "train/cost_estimate",
         "train/cost_budget",
         "train/cost_mode_fraction",
@@ -73,6 +75,12 @@ def test_learns_and_logs_every_quantity(tmp_path):
         sum(last[f"train/critic_loss_{name}"] for name in ("goal", "effort", "cost")), rel=1e-4
     )
     assert last["train/temperature"] > 0 and last["train/cost_budget"] == pytest.approx(10.0)
+    # The policy's std on a batch: the actor's own output (softplus floor MIN_STD, start near INIT_STD)
+    obs = th.as_tensor(model.replay_buffer.observations[:256, 0], dtype=th.float32)
+    with th.no_grad():
+        std_now = model.actor(model.policy.obs_features(obs))[1].mean().item()
+    assert MIN_STD < last["train/policy_std"] < 1.0
+    assert last["train/policy_std"] == pytest.approx(std_now, rel=0.2)
 
 
 def test_episode_cost_is_the_sum_of_info_costs():

@@ -681,7 +681,7 @@ class MPAC(OffPolicyAlgorithm):
         assert self.component_names is not None
         names = ["critic_loss", *[f"critic_loss_{name}" for name in self.component_names], "critic_loss_cost"]
         names += ["actor_loss", "temperature", "temperature_penalty", "dual_kl_mean", "dual_kl_std"]
-        names += ["kl_mean", "kl_std", "cost_estimate"]
+        names += ["kl_mean", "kl_std", "policy_std", "cost_estimate"]
         if self.safety == "crpo":
             names.append("cost_mode_fraction")
         elif self.safety == "lagrangian":
@@ -992,6 +992,7 @@ class MPAC(OffPolicyAlgorithm):
             dual_value(self.raw_dual_kl_std).detach().mean(),
             kl_mean.detach().mean(),
             kl_std.detach().mean(),
+            std.detach().mean(),  # the online policy's std on the batch: what beta_Sigma holds back
             cost_estimate,
             *safety_stat,
         ]
