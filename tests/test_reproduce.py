@@ -360,17 +360,23 @@ def test_ray_backend_runs_the_jobs_on_a_local_ray_instance(tmp_path):
 
 # --------------------------------------------------------------------------- committed results
 COMMITTED = ROOT / "results" / "cpu_cartpole"
+#: Every committed run of a protocol: a results folder with the protocol copy reproduce.py writes
+RESULTS = sorted(path.parent for path in (ROOT / "results").glob("*/protocol.yml"))
 
 
-@pytest.mark.skipif(
-    not (COMMITTED / "report" / "table1.md").is_file(), reason="results/cpu_cartpole has no report yet"
-)
-def test_committed_report_is_what_the_report_code_computes_from_the_committed_csvs(tmp_path):
+def test_the_table_run_is_among_the_committed_results():
+    assert COMMITTED in RESULTS
+
+
+@pytest.mark.parametrize("results", RESULTS, ids=lambda path: path.name)
+def test_committed_report_is_what_the_report_code_computes_from_the_committed_csvs(results, tmp_path):
     from sb3_mpac.evaluation.report import make_report
 
-    protocol = load_protocol(COMMITTED / "protocol.yml")
+    if not (results / "report" / "table1.md").is_file():
+        pytest.skip(f"{results} has no report yet")
+    protocol = load_protocol(results / "protocol.yml")
     make_report(
-        COMMITTED / "episodes",
+        results / "episodes",
         tmp_path,
         reference=protocol.report["reference"],
         cost_limit=protocol.evaluation["cost_limit"],
@@ -378,26 +384,23 @@ def test_committed_report_is_what_the_report_code_computes_from_the_committed_cs
         seed=protocol.report["seed"],
     )
     for name in REPORT_TEXT_FILES:
-        assert (tmp_path / name).read_bytes() == (COMMITTED / "report" / name).read_bytes(), name
+        assert (tmp_path / name).read_bytes() == (results / "report" / name).read_bytes(), name
     assert sorted(p.name for p in tmp_path.glob("*.png")) == sorted(
-        p.name for p in (COMMITTED / "report").glob("*.png")
+        p.name for p in (results / "report").glob("*.png")
     )
 
 
-@pytest.mark.skipif(
-    not (COMMITTED / "report" / "paper_comparison.md").is_file(), reason="no committed paper_comparison.md"
-)
-@pytest.mark.skipif(
-    not (COMMITTED / "training_curves.csv").is_file(), reason="no committed training_curves.csv"
-)
-def test_committed_training_curves_cover_exactly_the_committed_jobs():
+@pytest.mark.parametrize("results", RESULTS, ids=lambda path: path.name)
+def test_committed_training_curves_cover_exactly_the_committed_jobs(results):
     import pandas as pd
 
-    curves = pd.read_csv(COMMITTED / "training_curves.csv")
+    if not (results / "training_curves.csv").is_file():
+        pytest.skip(f"{results} has no training_curves.csv")
+    curves = pd.read_csv(results / "training_curves.csv")
     keys = curves[["label", "env", "seed"]].drop_duplicates().itertuples(index=False)
     jobs = {f"{label}_{env}_seed{seed}" for label, env, seed in keys}
-    assert jobs == {p.stem for p in (COMMITTED / "episodes").glob("*.csv")}
-    protocol = load_protocol(COMMITTED / "protocol.yml")
+    assert jobs == {p.stem for p in (results / "episodes").glob("*.csv")}
+    protocol = load_protocol(results / "protocol.yml")
     steps = protocol.training["eval_freq"] * np.arange(
         1, protocol.n_timesteps // protocol.training["eval_freq"] + 1
     )
