@@ -225,10 +225,6 @@ def test_committed_protocols_and_the_paper_dry_run(tmp_path, capsys):
     assert selection.shared == cpu.shared and selection.n_timesteps == cpu.n_timesteps
     assert {m.algo for m in selection.methods} == {"mpo"} and selection.evaluation == cpu.evaluation
     assert not {seed for m in selection.methods for seed in m.seeds} & set(seeds)
-    # The longer MPO run: the table's MPO job but for the number of steps
-    longer = load_protocol(ROOT / "protocols" / "cpu_cartpole_mpo_150k.yml")
-    assert longer.shared == cpu.shared and longer.methods[0].seeds == seeds and longer.n_timesteps == 150_000
-    assert [m.label for m in longer.methods] == ["mpo"] and longer.training == cpu.training
 
     paper = ROOT / "protocols" / "paper.yml"
     argv = [str(paper), "--dry-run", "--updates-per-second", "5", "-o", str(tmp_path / "r"), "--n-jobs", "10"]

@@ -12,8 +12,10 @@
 #                     faster (at 1e-5 it stays near its initial 0.3 over the 47.5k updates, and the
 #                     bound's dual keeps growing: the M-step would move the std further)
 #   mpo_eps_02        E-step KL bound epsilon 0.2 instead of 0.1
-#   mpo_std_1e3       beta_Sigma 1e-3 (seeds 0 and 1 only: below mpo on both, 543 and 438 against
-#                     713 and 789 at the nominal pole length)
+#   mpo_std_1e3       beta_Sigma 1e-3
+# mpo_std_1e4, mpo_eps_02 and mpo_std_1e3 ran on seeds 0 and 1 only: each was below mpo on seed 1 by
+# more than the spread of mpo's two seeds (nominal returns 481, 500 and 438 against mpo's 789; mpo's
+# seed 0: 713), so seed 2 went to the longer MPO run of protocols/cpu_cartpole_mpo_150k.yml instead.
 name: cpu_cartpole_selection
 description: MPO on CartpoleSwingup-RWRL, seeds 0-2, the CPU table's settings and one-at-a-time changes
 tasks: [CartpoleSwingup-RWRL]
@@ -35,9 +37,11 @@ variants:
   mpo_std_1e4:
     algo: mpo
     hyperparams: {kl_std_epsilon: 1.0e-4}
+    seeds: [0, 1]
   mpo_eps_02:
     algo: mpo
     hyperparams: {kl_epsilon: 0.2}
+    seeds: [0, 1]
   mpo_std_1e3:
     algo: mpo
     hyperparams: {kl_std_epsilon: 1.0e-3}
