@@ -226,6 +226,14 @@ def test_committed_protocols_and_the_paper_dry_run(tmp_path, capsys):
     assert {m.algo for m in selection.methods} == {"mpo"} and selection.evaluation == cpu.evaluation
     assert not {seed for m in selection.methods for seed in m.seeds} & set(seeds)
 
+    # The same table with the selection's learning rate: only the name and the learning rate differ
+    rerun = load_protocol(ROOT / "protocols" / "cpu_cartpole_lr1e3.yml")
+    assert rerun.shared == {**cpu.shared, "learning_rate": 1e-3} and rerun.name == "cpu_cartpole_lr1e3"
+    fields = [(m.label, m.algo, m.hyperparams, m.seeds) for m in cpu.methods]
+    assert [(m.label, m.algo, m.hyperparams, m.seeds) for m in rerun.methods] == fields
+    same = ("n_timesteps", "tasks", "training", "evaluation", "report")
+    assert [getattr(rerun, key) for key in same] == [getattr(cpu, key) for key in same]
+
     paper = ROOT / "protocols" / "paper.yml"
     argv = [str(paper), "--dry-run", "--updates-per-second", "5", "-o", str(tmp_path / "r"), "--n-jobs", "10"]
     assert load_script("reproduce").main(argv) == 0

@@ -1,4 +1,4 @@
-# How the shared configuration of protocols/cpu_cartpole.yml is chosen: MPO alone, on seeds 0-2 (not
+# How the shared configuration of protocols/cpu_cartpole.yml is chosen: MPO alone, on seeds 0-5 (not
 # the table's seeds 10-14), with the table's shared settings and one MPO hyperparameter changed at a
 # time. Every variant does the same number of updates on the same networks, so every method of the
 # table keeps its job time (MPAC, the slowest, takes 24-29 minutes per job at these settings).
@@ -15,12 +15,15 @@
 #   mpo_std_1e3       beta_Sigma 1e-3
 # mpo_std_1e4, mpo_eps_02 and mpo_std_1e3 ran on seeds 0 and 1 only: each was below mpo on seed 1 by
 # more than the spread of mpo's two seeds (nominal returns 481, 500 and 438 against mpo's 789; mpo's
-# seed 0: 713), so seed 2 went to the longer MPO run of protocols/cpu_cartpole_mpo_150k.yml instead.
+# seed 0: 713). On seeds 0-2, mpo and mpo_lr_1e3 tie at the nominal pole length (means 769 and 778),
+# so both run on seeds 3-5 as well. The rule, written before those runs: the table switches to
+# learning_rate 1e-3 if mpo_lr_1e3's mean nominal return over seeds 0-5 is above mpo's and it has no
+# more seeds below 700 than mpo; otherwise the table keeps the paper's 3e-4.
 name: cpu_cartpole_selection
-description: MPO on CartpoleSwingup-RWRL, seeds 0-2, the CPU table's settings and one-at-a-time changes
+description: MPO on CartpoleSwingup-RWRL, seeds 0-5, the CPU table's settings and one-at-a-time changes
 tasks: [CartpoleSwingup-RWRL]
 methods: [mpo]
-seeds: [0, 1, 2]
+seeds: [0, 1, 2, 3, 4, 5]   # mpo and mpo_lr_1e3; the other variants name their own
 n_timesteps: 100000
 
 shared:
