@@ -20,17 +20,17 @@ name: cpu_cartpole
 description: CartpoleSwingup-RWRL, all six methods x 5 seeds x 100k steps, 2 x 64 networks, and the MPAC ablations
 tasks: [CartpoleSwingup-RWRL]
 methods: [mpo, crpo, dr, vdsafe, ramu, mpac]
-seeds: [10, 11, 12, 13, 14]   # not the seeds the configuration was chosen on (0-2)
+seeds: [10, 11, 12, 13, 14]   # not the seeds the configuration was chosen on (0-5)
 n_timesteps: 100000
 
 # The configuration shared by every method (one network size and update ratio for all, as the paper
 # does): the swing-up setting of scripts/learning_check.py (2 x 64 networks, batch 256, 5000 random
 # steps, then phases of 1000 env steps each followed by 500 updates; the paper's learning rates, KL
-# bounds, tau and gamma). Chosen on the learning check's seeds 0-2 (docs/learning_check in the
-# repository), not on this table's seeds: MPO's nominal return at 100k steps 710, 792, 803 (SAC with
-# the same settings: 624 mean), about 13 minutes per MPO job on one core. It is the only configuration
-# tried at 100k steps; MPAC (its slowest method, about 2.5x MPO's update time) is estimated at about
-# 25 minutes per job, inside the 30-minute budget.
+# bounds, tau and gamma), about 13-15 minutes per MPO job and 24-34 per MPAC job (training and
+# evaluation) on one core. Chosen on other seeds than this table's: MPO reached 710, 792 and 803 on the
+# learning check's seeds 0-2 (docs/learning_check in the repository); protocols/cpu_cartpole_selection.yml
+# then compared it with four one-at-a-time changes on seeds 0-5 (mean 633 for this configuration, 677 with
+# learning rate 1e-3), and protocols/cpu_cartpole_lr1e3.yml is this table with that learning rate.
 shared:
   policy_kwargs: {net_arch: [64, 64]}
   batch_size: 256

@@ -425,3 +425,6 @@ def test_committed_training_curves_cover_exactly_the_committed_jobs(results):
 def test_readme_shows_the_committed_tables_beside_the_papers():
     readme = (ROOT / "README.md").read_text()
     assert (COMMITTED / "report" / "paper_comparison.md").read_text() in readme
+    # ... and the selection's nominal returns per seed, from its committed report
+    selection = (ROOT / "results" / "cpu_cartpole_selection" / "report" / "paper_comparison.md").read_text()
+    assert selection[selection.index("| At the nominal") :].rstrip("\n") in readme
