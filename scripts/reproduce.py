@@ -47,6 +47,10 @@ job whose settings file disagrees with the protocol (the protocol was edited) is
 the difference, rather than mixing results; so are CSVs in ``episodes/`` of jobs the protocol does
 not have. Two runs on one results folder at a time are refused (a lock file).
 
+``--methods LABEL ...`` and ``--seeds S ...`` run a part of the protocol (those methods' jobs on those
+seeds, in the order of the labels; by default a run goes seed by seed); the report waits until every
+job of the protocol has finished.
+
 ``--dry-run`` prints the jobs (and which are finished) and a compute estimate: updates per job
 (from ``n_timesteps``, ``learning_starts``, ``train_freq``, ``gradient_steps``) divided by the
 update speed, measured here by timing the real update of each method's configuration on each task
@@ -139,8 +143,52 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--timing-device", default="cpu", help="dry run: torch device of the timing (default: cpu)"
     )
+    parser.add_argument(
+        "--methods",
+        nargs="+",
+        default=None,
+        metavar="LABEL",
+        help="run only these methods' jobs, in this order (default: every method, in the protocol's order)",
+    )
+    parser.add_argument(
+        "--seeds", nargs="+", type=int, default=None, metavar="S", help="run only these seeds' jobs"
+    )
     parser.add_argument("--no-report", action="store_true", help="train and evaluate only")
     return parser
+
+
+def select_jobs(
+    jobs: list[ProtocolJob], methods: list[str] | None, seeds: list[int] | None
+) -> list[ProtocolJob]:
+    """The jobs of ``--methods`` and ``--seeds`` (each ``None``: all), in the order of ``methods``.
+
+    :raises ValueError: a method label or seed the protocol does not have (naming the valid ones), or
+        a selection with no job
+    """
+    labels = list(dict.fromkeys(job.label for job in jobs))
+    known_seeds = sorted({job.seed for job in jobs})
+    unknown = [m for m in methods or [] if m not in labels]
+    if unknown:
+        raise ValueError(
+            f"--methods: the protocol has no method {', '.join(unknown)}; it has {', '.join(labels)}"
+        )
+    unknown_seeds = [s for s in seeds or [] if s not in known_seeds]
+    if unknown_seeds:
+        raise ValueError(
+            f"--seeds: the protocol has no seed {', '.join(map(str, unknown_seeds))}; "
+            f"it has {_fmt_seeds(known_seeds)}"
+        )
+    chosen = [
+        j for j in jobs if (methods is None or j.label in methods) and (seeds is None or j.seed in seeds)
+    ]
+    if not chosen:
+        raise ValueError(
+            f"--methods {' '.join(methods or labels)} and --seeds {' '.join(map(str, seeds or known_seeds))} "
+            "select no job of the protocol (a variant runs on its own seeds; --dry-run lists the jobs)"
+        )
+    if methods is not None:
+        chosen.sort(key=lambda job: methods.index(job.label))  # stable: seeds stay in protocol order
+    return chosen
 
 
 # --------------------------------------------------------------------------- files of a job
@@ -492,6 +540,11 @@ def main(argv: list[str] | None = None) -> int:
     args.log_folder = args.log_folder or str(protocol.default_logs)
     out, logs = Path(args.out), Path(args.log_folder)
     jobs = protocol.jobs()
+    try:
+        selected = select_jobs(jobs, args.methods, args.seeds)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     files = {job.key: JobFiles.of(job, out, logs) for job in jobs}
     status, problems = {}, []
     for job in jobs:
@@ -520,15 +573,18 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 2
     if args.dry_run:
-        return dry_run(protocol, jobs, status, args)
+        return dry_run(protocol, selected, status, args)
 
     try:
         with _locked(out):
             Path(out / "protocol.yml").write_text(Path(args.protocol).read_text())
-            todo = [job for job in jobs if status[job.key] != "done"]
-            for job in jobs:
+            todo = [job for job in selected if status[job.key] != "done"]
+            for job in selected:
                 if status[job.key] == "done":
                     print(f"[skip] {job.name}: finished already")
+            if len(selected) < len(jobs):
+                n_sel = len(selected)
+                print(f"Selected {n_sel} of the {len(jobs)} jobs (--methods/--seeds), {len(todo)} to run")
             processes = [process_job(job, files[job.key], out, logs) for job in todo]
             started_ray = False
             if args.backend == "ray" and processes:
@@ -549,6 +605,10 @@ def main(argv: list[str] | None = None) -> int:
     if failed:
         print("Rerun the same command to run the failed jobs again (finished ones are kept); no report yet.")
         return 1
+    missing = len(jobs) - n_done - len(todo)
+    if missing:
+        print(f"{missing} jobs of the protocol were not selected and are still to run; no report yet.")
+        return 0
     if args.no_report:
         return 0
     # The report is scripts/report.py itself, run with the command it prints

@@ -189,6 +189,27 @@ def test_jobs_run_seed_by_seed_so_a_stopped_run_has_every_method_on_its_first_se
     assert order == [(3, "mpo"), (3, "crpo"), (1, "mpo"), (1, "crpo"), (1, "mpac_fixed")]
 
 
+def test_methods_and_seeds_select_jobs_in_the_order_given_and_unknown_ones_are_refused():
+    reproduce = load_script("reproduce")
+    data = {**TINY, "methods": ["mpo", "crpo"], "seeds": [3, 1]}
+    data["variants"] = {"mpac_fixed": {"algo": "mpac", "hyperparams": {"weighting": "fixed"}, "seeds": [1]}}
+    jobs = parse_protocol(data, "p.yml").jobs()
+    assert reproduce.select_jobs(jobs, None, None) == jobs
+
+    def order(methods, seeds):
+        return [(job.label, job.seed) for job in reproduce.select_jobs(jobs, methods, seeds)]
+
+    assert order(["mpac_fixed", "crpo"], None) == [("mpac_fixed", 1), ("crpo", 3), ("crpo", 1)]
+    assert order(None, [1]) == [("mpo", 1), ("crpo", 1), ("mpac_fixed", 1)]
+    assert order(["mpo"], [3]) == [("mpo", 3)]
+    with pytest.raises(ValueError, match="--methods mpac_fixed and --seeds 3 select no job of the protocol"):
+        reproduce.select_jobs(jobs, ["mpac_fixed"], [3])
+    with pytest.raises(ValueError, match="no method sac, ramu; it has mpo, crpo, mpac_fixed"):
+        reproduce.select_jobs(jobs, ["mpo", "sac", "ramu"], None)
+    with pytest.raises(ValueError, match="--seeds: the protocol has no seed 2; it has 1,3"):
+        reproduce.select_jobs(jobs, None, [2])
+
+
 def test_update_count_and_timing_of_the_real_update():
     # SB3: ceil(n / train_freq) rollouts, each followed by its updates once past learning_starts
     assert count_updates(100_000, 5000, 1000, 500) == 95 * 500
@@ -259,9 +280,17 @@ def test_two_job_protocol_end_to_end_rerun_and_refusals(tmp_path, capsys, monkey
     training = {**TINY["training"], "eval_freq": 100, "eval_episodes": 1}
     protocol = write_protocol(tmp_path / "tiny.yml", training=training)
     argv = [str(protocol), "-o", "res", "-f", "logs", "--n-jobs", "2"]
-    assert reproduce.main(argv) == 0
+    # a selection first (--methods/--seeds): only its job runs, and the report waits for the rest
+    assert reproduce.main([*argv, "--methods", "mpac_fixed", "--seeds", "0"]) == 0
     out = capsys.readouterr().out
-    assert "2 jobs, 0 finished, 2 to run" in out and "2 jobs finished now, 0 failed" in out
+    assert "Selected 1 of the 2 jobs (--methods/--seeds), 1 to run" in out
+    assert "1 jobs finished now, 0 failed, 0 finished before" in out
+    assert "1 jobs of the protocol were not selected and are still to run; no report yet." in out
+    assert sorted(p.name for p in (tmp_path / "res" / "episodes").glob("*.csv")) == [f"{KEYS[1]}.csv"]
+    assert not (tmp_path / "res" / "report").exists()
+    assert reproduce.main(argv) == 0  # the rest, then the report
+    out = capsys.readouterr().out
+    assert "2 jobs, 1 finished, 1 to run" in out and "1 jobs finished now, 0 failed, 1 finished before" in out
     assert "| MPO | 100.0 [" in out and "| MPAC (fixed weights) |" in out
     check_job_rows(tmp_path / "res")
     settings = json.loads((tmp_path / "res" / "episodes" / f"{KEYS[1]}.settings.json").read_text())
@@ -374,8 +403,22 @@ def test_ray_backend_runs_the_jobs_on_a_local_ray_instance(tmp_path):
 
 # --------------------------------------------------------------------------- committed results
 COMMITTED = ROOT / "results" / "cpu_cartpole"
-#: Every committed run of a protocol: a results folder with the protocol copy reproduce.py writes
-RESULTS = sorted(path.parent for path in (ROOT / "results").glob("*/protocol.yml"))
+
+
+def committed_results() -> list[Path]:
+    """Every committed run of a protocol: a results folder with the protocol copy reproduce.py writes.
+
+    Taken from git where there is a checkout, so that a developer's uncommitted, ignored runs are left out.
+    """
+    listed = subprocess.run(
+        ["git", "ls-files", "--", "results/*/protocol.yml"], cwd=ROOT, capture_output=True, text=True
+    )
+    if listed.returncode == 0 and listed.stdout.strip():
+        return sorted((ROOT / line).parent for line in listed.stdout.split())
+    return sorted(path.parent for path in (ROOT / "results").glob("*/protocol.yml"))
+
+
+RESULTS = committed_results()
 
 
 def test_the_table_run_is_among_the_committed_results():
