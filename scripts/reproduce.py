@@ -40,6 +40,8 @@ What the results folder ``-o`` (default ``results/<protocol name>``) holds, smal
                                                    paper_comparison.md, report.md, fig*.png
     training_curves.csv, training_curves.png       the evaluations made during training (when the
                                                    protocol's eval_freq > 0; scripts/training_curves.py)
+    training_diagnostics.csv, .png                 what the training logged (train/cost_mode_fraction,
+                                                   train/phi_*, ...), from the job logs (verbose 1)
 
 Models, the Zoo's run folders and the job logs go to ``-f/--log-folder`` (default
 ``logs/reproduce/<protocol name>``; ``<logs>/job_logs/<job>.log``), which git ignores. A finished

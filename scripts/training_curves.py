@@ -11,20 +11,35 @@ and cost of the evaluation episodes) and ``<out>/training_curves.png`` (return a
 training steps, one panel per method, one line per seed). Rows already in ``training_curves.csv`` for
 jobs whose run folder is not on this machine (results continued on another one) are kept, not lost;
 a finished job with neither is listed. See :mod:`sb3_mpac.evaluation.curves`.
+
+From the same jobs' logs (``<log folder>/job_logs/<job>.log``, the SB3 tables their training printed) it
+writes ``<out>/training_diagnostics.csv`` (label, env, seed, timesteps, key, value for the keys in
+:data:`~sb3_mpac.evaluation.train_log.DIAGNOSTIC_KEYS`: the safety switch's cost-mode fraction, the
+Lagrange multiplier, the influence weights phi, the cost estimate, the policy's std ...) and
+``<out>/training_diagnostics.png`` (the cost-mode fraction per method), with the same rule for jobs
+whose log is elsewhere. See :mod:`sb3_mpac.evaluation.train_log`.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import pandas as pd
 
 from sb3_mpac.evaluation.curves import CURVE_COLUMNS, job_evaluations, plot_training_curves, write_curves_csv
-from sb3_mpac.protocol import load_protocol
+from sb3_mpac.evaluation.train_log import (
+    DIAGNOSTIC_COLUMNS,
+    job_diagnostics,
+    plot_cost_mode,
+    write_diagnostics_csv,
+)
+from sb3_mpac.protocol import ProtocolJob, load_protocol
 
 CSV_NAME, PNG_NAME = "training_curves.csv", "training_curves.png"
+DIAGNOSTICS_CSV, DIAGNOSTICS_PNG = "training_diagnostics.csv", "training_diagnostics.png"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -54,36 +69,81 @@ def main(argv: list[str] | None = None) -> int:
     if not finished:
         print(f"error: no finished job in {out / 'episodes'}", file=sys.stderr)
         return 2
-    old = pd.read_csv(out / CSV_NAME) if (out / CSV_NAME).is_file() else pd.DataFrame(columns=CURVE_COLUMNS)
-    if list(old.columns) != list(CURVE_COLUMNS):
-        print(
-            f"error: {out / CSV_NAME} has columns {list(old.columns)}, expected {list(CURVE_COLUMNS)}",
-            file=sys.stderr,
+    try:
+        old_curves = read_rows(out / CSV_NAME, CURVE_COLUMNS)
+        old_diagnostics = read_rows(out / DIAGNOSTICS_CSV, DIAGNOSTIC_COLUMNS)
+        curves, missing = gather(finished, lambda job: job_evaluations(job, logs / job.key), old_curves)
+        # a job log without training tables (a protocol trained with verbose 0) is like no log
+        diagnostics, unlogged = gather(
+            finished,
+            lambda job: job_diagnostics(job, logs / "job_logs" / f"{job.key}.log"),
+            old_diagnostics,
+            absent=(FileNotFoundError, ValueError),
         )
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
         return 2
+    if not curves:
+        print(f"error: no training evaluations under {logs} for the finished jobs", file=sys.stderr)
+        return 2
+    table = pd.concat(curves, ignore_index=True)
+    write_curves_csv(table, out / CSV_NAME)
+    plot_training_curves(table, out / PNG_NAME, cost_limit=protocol.evaluation["cost_limit"])
+    print(f"{len(curves)} of {len(finished)} finished jobs -> {out / CSV_NAME}, {out / PNG_NAME}")
+    for job in missing:
+        print(f"note: {job.name}: finished, but no evaluations.npz under {logs} and no rows in {CSV_NAME}")
+    if diagnostics:
+        table = pd.concat(diagnostics, ignore_index=True)
+        write_diagnostics_csv(table, out / DIAGNOSTICS_CSV)
+        drawn = plot_cost_mode(table, out / DIAGNOSTICS_PNG)
+        print(f"{len(diagnostics)} of {len(finished)} finished jobs -> {out / DIAGNOSTICS_CSV}", end="")
+        print(f", {out / DIAGNOSTICS_PNG}" if drawn else " (no job logs a cost mode: no figure)")
+    for job in unlogged:
+        where = logs / "job_logs"
+        print(
+            f"note: {job.name}: finished, but no job log with training tables under {where}"
+            f" and no rows in {DIAGNOSTICS_CSV}"
+        )
+    return 0
+
+
+def read_rows(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
+    """The rows already in ``path`` (none when there is no such file).
+
+    :raises ValueError: its columns are not ``columns``
+    """
+    if not path.is_file():
+        return pd.DataFrame(columns=list(columns))
+    rows = pd.read_csv(path)
+    if list(rows.columns) != list(columns):
+        raise ValueError(f"{path} has columns {list(rows.columns)}, expected {list(columns)}")
+    return rows
+
+
+def gather(
+    finished: list[ProtocolJob],
+    read: Callable[[ProtocolJob], pd.DataFrame],
+    old: pd.DataFrame,
+    absent: tuple[type[Exception], ...] = (FileNotFoundError,),
+) -> tuple[list[pd.DataFrame], list[ProtocolJob]]:
+    """
+    ``read(job)`` of every finished job; where its source is not on this machine (``read`` raises one of
+    ``absent``: the job ran on another one), the job's rows already in ``old``, so that nothing committed
+    is lost.
+
+    :return: the frames, and the jobs with neither
+    """
     frames, missing = [], []
     for job in finished:
         try:
-            frames.append(job_evaluations(job, logs / job.key))
-        except FileNotFoundError:
+            frames.append(read(job))
+        except absent:
             kept = old[(old["label"] == job.label) & (old["env"] == job.env_id) & (old["seed"] == job.seed)]
             if kept.empty:
-                missing.append(job.name)
+                missing.append(job)
             else:
                 frames.append(kept)
-        except ValueError as e:
-            print(f"error: {e}", file=sys.stderr)
-            return 2
-    if not frames:
-        print(f"error: no training evaluations under {logs} for the finished jobs", file=sys.stderr)
-        return 2
-    curves = pd.concat(frames, ignore_index=True)
-    write_curves_csv(curves, out / CSV_NAME)
-    plot_training_curves(curves, out / PNG_NAME, cost_limit=protocol.evaluation["cost_limit"])
-    print(f"{len(frames)} of {len(finished)} finished jobs -> {out / CSV_NAME}, {out / PNG_NAME}")
-    for name in missing:
-        print(f"note: {name}: finished, but no evaluations.npz under {logs} and no rows in {CSV_NAME}")
-    return 0
+    return frames, missing
 
 
 if __name__ == "__main__":

@@ -276,8 +276,9 @@ def test_committed_protocols_and_the_paper_dry_run(tmp_path, capsys):
 def test_two_job_protocol_end_to_end_rerun_and_refusals(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     reproduce = load_script("reproduce")
-    # the Zoo evaluates every 100 steps (1 episode), so the run ends with training curves too
-    training = {**TINY["training"], "eval_freq": 100, "eval_episodes": 1}
+    # the Zoo evaluates every 100 steps (1 episode), so the run ends with training curves too, and the
+    # training prints SB3's tables (verbose 1), so with its diagnostics
+    training = {**TINY["training"], "eval_freq": 100, "eval_episodes": 1, "verbose": 1}
     protocol = write_protocol(tmp_path / "tiny.yml", training=training)
     argv = [str(protocol), "-o", "res", "-f", "logs", "--n-jobs", "2"]
     # a selection first (--methods/--seeds): only its job runs, and the report waits for the rest
@@ -312,6 +313,12 @@ def test_two_job_protocol_end_to_end_rerun_and_refusals(tmp_path, capsys, monkey
         ("mpac_fixed", 200),
     ]
     assert "training_curves.png" in names
+    # ... and the diagnostics their training printed: MPAC's safety switch, both jobs' policy std
+    diagnostics = __import__("pandas").read_csv(tmp_path / "res" / "training_diagnostics.csv")
+    keys = diagnostics.groupby("label")["key"].agg(set)
+    assert "train/cost_mode_fraction" in keys["mpac_fixed"] and "train/cost_mode_fraction" not in keys["mpo"]
+    assert {"train/policy_std", "train/phi_reward"} <= keys["mpo"] and "train/phi_task" in keys["mpac_fixed"]
+    assert "training_diagnostics.png" in names
 
     # the report is what scripts/report.py writes from the committed episode CSVs, byte for byte
     command = reproduce.report_command(load_protocol(protocol), Path("res"))
@@ -463,6 +470,54 @@ def test_committed_training_curves_cover_exactly_the_committed_jobs(results):
     )
     for _, run in curves.groupby(["label", "env", "seed"]):
         assert list(run.timesteps) == list(steps)
+
+
+@pytest.mark.parametrize("results", RESULTS, ids=lambda path: path.name)
+def test_committed_training_diagnostics_are_of_committed_jobs_and_consistent(results):
+    import pandas as pd
+
+    if not (results / "training_diagnostics.csv").is_file():
+        pytest.skip(f"{results} has no training_diagnostics.csv")
+    diagnostics = pd.read_csv(results / "training_diagnostics.csv")
+    keys = diagnostics[["label", "env", "seed"]].drop_duplicates().itertuples(index=False)
+    jobs = {f"{label}_{env}_seed{seed}" for label, env, seed in keys}
+    # a subset: the logs of jobs that ran on another machine may be there only
+    assert jobs and jobs <= {p.stem for p in (results / "episodes").glob("*.csv")}
+    n_timesteps = load_protocol(results / "protocol.yml").n_timesteps
+    assert diagnostics.timesteps.between(1, n_timesteps).all()
+    assert not diagnostics.duplicated(["label", "env", "seed", "timesteps", "key"]).any()
+    cost_mode = diagnostics[diagnostics.key == "train/cost_mode_fraction"]
+    assert cost_mode.value.between(0, 1).all()
+    # the influence weights of each update block sum to 1 (up to the 3 printed digits of each)
+    phi = diagnostics[diagnostics.key.str.startswith("train/phi_")]
+    sums = phi.groupby(["label", "env", "seed", "timesteps"]).value.sum()
+    assert ((sums - 1).abs() < 0.01).all(), sums[(sums - 1).abs() >= 0.01]
+    if (results / "training_curves.png").is_file() and not cost_mode.empty:
+        assert (results / "training_diagnostics.png").is_file()
+
+
+def test_readme_cost_mode_and_weight_numbers_are_those_of_the_committed_diagnostics():
+    import pandas as pd
+
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    diagnostics = pd.read_csv(ROOT / "results" / "cpu_cartpole_lr1e3" / "training_diagnostics.csv")
+    cost_mode = diagnostics[diagnostics.key == "train/cost_mode_fraction"]
+    mpac = cost_mode[cost_mode.label.str.startswith("mpac")]
+    late, last = mpac[mpac.timesteps >= 72_000].value.max(), mpac[mpac.timesteps > 90_000].value.max()
+    assert (
+        f"at most {100 * late:.1f}% of a logged block's updates (at most {100 * last:.1f}% in the last"
+        in readme
+    )
+    assert (
+        f"at least {100 * mpac[mpac.timesteps.between(20_000, 32_000)].value.min():.1f}% from 20k to 32k"
+        in readme
+    )
+    ends = cost_mode[cost_mode.timesteps > 90_000].groupby("label").value
+    lo, hi = ends.min() * 100, ends.max() * 100
+    assert f"CRPO ({lo['crpo']:.0f}-{hi['crpo']:.0f}% in its last 10k steps) and RAMU (" in readme
+    assert f"and RAMU ({lo['ramu']:.0f}-{hi['ramu']:.0f}%) kept switching" in readme
+    phi = diagnostics[diagnostics.label.str.startswith("mpac") & diagnostics.key.str.startswith("train/phi_")]
+    assert f"(`train/phi_*` between {phi.value.min():.2f} and {phi.value.max():.2f} all through" in readme
 
 
 def test_readme_shows_the_committed_tables_beside_the_papers():

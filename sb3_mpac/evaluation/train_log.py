@@ -1,0 +1,167 @@
+"""Training diagnostics of a protocol's jobs, read back from the tables SB3's logger printed.
+
+What a learning curve does not show (was the safety switch in its cost mode, where did the influence
+weights sit, how large was the Lagrange multiplier) is in the ``train/...`` and ``rollout/...`` keys the
+algorithm logs. A protocol job prints them as SB3's ``stdout`` tables into its job log
+(``<logs>/job_logs/<job>.log``), which stays out of git with the rest of the run folder. This module
+parses those tables back into a small long-format table (``training_diagnostics.csv``: one row per
+job, dump and key) and draws the safety switch's cost-mode fraction (``training_diagnostics.png``),
+so that statements about how a method trained can be checked from committed files.
+
+The values are what the table printed: SB3 rounds them to 3 significant digits. A ``train/`` value is
+the mean over the gradient steps of the last ``train()`` call before the dump.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import math
+from pathlib import Path
+
+import pandas as pd
+
+from sb3_mpac.evaluation.report import CSV_FLOAT_FORMAT, _plt, display_name, order_methods
+from sb3_mpac.protocol import ProtocolJob
+
+DIAGNOSTIC_COLUMNS = ("label", "env", "seed", "timesteps", "key", "value")
+#: the keys kept (shell patterns): the safety switch and multiplier, the weights, the cost, the policy
+DIAGNOSTIC_KEYS = (
+    "rollout/ep_rew_mean",
+    "rollout/ep_cost_mean",
+    "train/cost_mode_fraction",
+    "train/lagrange_multiplier",
+    "train/cost_estimate",
+    "train/cost_budget",
+    "train/phi_*",
+    "train/policy_std",
+    "train/temperature",
+)
+#: the line reproduce.py writes before each attempt at a job; a log may hold several attempts
+JOB_START = "#### reproduce.py job start"
+
+
+def parse_sb3_tables(text: str) -> list[dict[str, float]]:
+    """
+    The key/value tables of SB3's ``stdout`` logger output (``HumanOutputFormat``) in ``text``.
+
+    A table is the block between two dashed lines; ``| section/ |  |`` rows give the prefix of the
+    indented ``|    name | value |`` rows under them. Rows whose value is not a number are skipped.
+
+    :param text: the captured output
+    :return: one ``{"section/name": value}`` dict per table, in the order printed
+    """
+    tables: list[dict[str, float]] = []
+    current: dict[str, float] | None = None
+    section = ""
+    for line in text.splitlines():
+        stripped = line.strip()
+        if stripped and set(stripped) == {"-"}:  # a dashed border: opens or closes a table
+            if current:
+                tables.append(current)
+            current, section = {}, ""
+            continue
+        if current is None or not (stripped.startswith("|") and stripped.endswith("|")):
+            if current:  # anything else ends the table (a closing border went missing)
+                tables.append(current)
+            current = None
+            continue
+        cells = [cell.strip() for cell in stripped[1:-1].split("|")]
+        if len(cells) != 2:
+            continue
+        name, value = cells
+        if name.endswith("/") and not value:
+            section = name
+            continue
+        try:
+            number = float(value)
+        except ValueError:
+            continue
+        current[section + name] = number
+    if current:
+        tables.append(current)
+    return tables
+
+
+def job_diagnostics(
+    job: ProtocolJob, log: str | Path, keys: tuple[str, ...] = DIAGNOSTIC_KEYS
+) -> pd.DataFrame:
+    """
+    One job's diagnostics from its job log: the tables of its last attempt that hold a ``train/`` key.
+
+    :param job: the protocol job
+    :param log: its job log (``<logs>/job_logs/<job key>.log``)
+    :param keys: shell patterns of the keys to keep
+    :return: rows of :data:`DIAGNOSTIC_COLUMNS`, ``timesteps`` from the table's ``time/total_timesteps``
+    :raises FileNotFoundError: no such log
+    :raises ValueError: the last attempt printed no training table (the log is not a finished job's)
+    """
+    text = Path(log).read_text(errors="replace")
+    last_attempt = text[text.rfind(JOB_START) :] if JOB_START in text else text
+    rows = []
+    for table in parse_sb3_tables(last_attempt):
+        if "time/total_timesteps" not in table or not any(k.startswith("train/") for k in table):
+            continue
+        steps = int(table["time/total_timesteps"])
+        for key, value in table.items():
+            if any(fnmatch.fnmatchcase(key, pattern) for pattern in keys) and math.isfinite(value):
+                rows.append((job.label, job.env_id, job.seed, steps, key, value))
+    if not rows:
+        raise ValueError(f"{job.name}: {log} has no training table in its last attempt")
+    return pd.DataFrame(rows, columns=list(DIAGNOSTIC_COLUMNS))
+
+
+def write_diagnostics_csv(diagnostics: pd.DataFrame, path: str | Path) -> None:
+    """``training_diagnostics.csv`` with the report's float format, sorted by job, steps and key."""
+    ordered = diagnostics.sort_values(["label", "env", "seed", "timesteps", "key"], kind="stable")
+    ordered.to_csv(path, index=False, float_format=CSV_FLOAT_FORMAT)
+
+
+def plot_cost_mode(diagnostics: pd.DataFrame, path: str | Path, columns: int = 5) -> bool:
+    """
+    The safety switch's cost-mode fraction against the training steps: one panel per method that
+    logs it (the paper's order), one line per seed; one env per figure (the first one's).
+
+    :param diagnostics: rows of :func:`job_diagnostics`
+    :param path: the PNG
+    :param columns: panels per row
+    :return: whether a figure was written (False: no job logs ``train/cost_mode_fraction``)
+    """
+    sub = diagnostics[diagnostics["key"] == "train/cost_mode_fraction"]
+    if sub.empty:
+        return False
+    sub = sub[sub["env"] == sorted(sub["env"].unique())[0]]
+    plt = _plt()
+    methods = order_methods(sub["label"].unique())
+    seeds = sorted(sub["seed"].unique())
+    n_cols = min(len(methods), columns)
+    n_rows = -(-len(methods) // n_cols)
+    fig, axes = plt.subplots(n_rows, n_cols, figsize=(2.9 * n_cols + 1.2, 2.4 * n_rows), squeeze=False)
+    handles = {}
+    for i, m in enumerate(methods):
+        ax = axes[i // n_cols, i % n_cols]
+        for k, seed in enumerate(seeds):
+            run = sub[(sub["label"] == m) & (sub["seed"] == seed)].sort_values("timesteps")
+            if not run.empty:
+                (handles[seed],) = ax.plot(
+                    run["timesteps"] / 1000, run["value"], marker="o", ms=2.5, lw=1, color=f"C{k % 10}"
+                )
+        ax.set_title(display_name(m), fontsize=9)
+        ax.set_ylim(-0.03, 1.03)
+        ax.set_xlabel("training steps (k)", fontsize=8)
+        if i % n_cols == 0:
+            ax.set_ylabel("cost-mode fraction")
+    for i in range(len(methods), n_rows * n_cols):
+        axes[i // n_cols, i % n_cols].axis("off")
+    fig.legend(
+        [handles[s] for s in sorted(handles)],
+        [f"seed {s}" for s in sorted(handles)],
+        loc="upper right",
+        fontsize=8,
+    )
+    env = sub["env"].iloc[0]
+    title = f"{env}: share of the updates in the safety switch's cost mode (train/cost_mode_fraction)"
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1 - 1.3 / fig.get_figwidth(), 1))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
