@@ -2,7 +2,8 @@
 
 :func:`count_updates` counts the gradient updates of an SB3 off-policy run, :func:`measure_speed`
 times the real update of a job's configuration, and :func:`estimate_compute` turns both into hours
-per job and core-hours per (method, task).
+per job and core-hours per (method, task). :func:`estimate_from_durations` estimates the jobs still to
+run from what the finished ones recorded instead.
 """
 
 from __future__ import annotations
@@ -185,3 +186,43 @@ def estimate_compute(jobs: Sequence[ProtocolJob], speeds: dict[tuple[str, str], 
         total += seconds * len(group)
         longest = max(longest, seconds)
     return Estimate(rows, total, longest, with_env)
+
+
+def estimate_from_durations(
+    jobs: Sequence[ProtocolJob], durations: dict[tuple[str, str], list[float]], timed: Estimate
+) -> Estimate:
+    """
+    The compute of ``jobs`` at the durations finished jobs recorded: seconds per job = the median of the
+    recorded seconds (training + evaluation) of the finished jobs of the same method and task. Those
+    were measured on the machine that ran them, with whatever else it ran at the time, so they count what
+    a timed estimate leaves out (the training-time evaluations, two jobs sharing a memory bus). Where no
+    job of a method and task has finished, ``timed``'s seconds per job are used.
+
+    :param jobs: the jobs to count (those still to run)
+    :param durations: ``(label, task) -> recorded seconds`` of the finished jobs
+    :param timed: :func:`estimate_compute` of the same jobs
+    :return: rows with ``label, task, jobs, finished, hours_per_job, core_hours, basis``
+        (``"recorded"``, or ``"speed"`` where ``timed`` gave the seconds)
+    """
+    timed_hours = {(row["label"], row["task"]): row["hours_per_job"] for row in timed.rows}
+    groups: dict[tuple[str, str], int] = {}
+    for job in jobs:
+        groups[(job.label, job.env_id)] = groups.get((job.label, job.env_id), 0) + 1
+    rows, total, longest = [], 0.0, 0.0
+    for (label, task), count in groups.items():
+        recorded = durations.get((label, task), [])
+        seconds = statistics.median(recorded) if recorded else timed_hours[(label, task)] * 3600
+        rows.append(
+            {
+                "label": label,
+                "task": task,
+                "jobs": count,
+                "finished": len(recorded),
+                "hours_per_job": seconds / 3600,
+                "core_hours": seconds * count / 3600,
+                "basis": "recorded" if recorded else "speed",
+            }
+        )
+        total += seconds * count
+        longest = max(longest, seconds)
+    return Estimate(rows, total, longest, timed.env_steps_counted)

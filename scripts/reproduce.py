@@ -57,7 +57,9 @@ job of the protocol has finished.
 (from ``n_timesteps``, ``learning_starts``, ``train_freq``, ``gradient_steps``) divided by the
 update speed, measured here by timing the real update of each method's configuration on each task
 for ``--timing-seconds`` (or given with ``--updates-per-second``), plus the env steps (training,
-the Zoo's evaluations, the grid) at the measured env speed.
+the Zoo's evaluations, the grid) at the measured env speed. Once some jobs have finished, it also
+estimates the jobs still to run from the durations those recorded (the median per method and task of
+the training + evaluation seconds in their settings files), which count what the timing leaves out.
 
 ``--backend local`` runs ``--n-jobs`` jobs at a time as subprocesses; ``--backend ray`` makes each
 job a Ray task (``num_cpus=1``) on the cluster at ``--address`` (``auto``, ``host:port``), or on a
@@ -446,7 +448,7 @@ def dry_run(
     protocol: Protocol, jobs: list[ProtocolJob], status: dict[str, str], args: argparse.Namespace
 ) -> int:
     """Print the plan and the compute estimate."""
-    from sb3_mpac.estimate import Speed, estimate_compute, measure_speed
+    from sb3_mpac.estimate import Speed, estimate_compute, estimate_from_durations, measure_speed
 
     print("\nMethods:")
     for method in protocol.methods:
@@ -517,7 +519,44 @@ def dry_run(
     )
     if not estimate.env_steps_counted:
         print("(env steps not counted: give --steps-per-second, or let the dry run measure)")
+    todo = [j for j in jobs if status[j.key] != "done"]
+    durations = recorded_seconds(protocol.jobs(), status, Path(args.out), Path(args.log_folder))
+    if todo and durations:
+        at = estimate_from_durations(todo, durations, remaining)
+        print(
+            "\nStill to run, at the durations the finished jobs recorded (median of the training + "
+            "evaluation seconds in their settings files, on the machine that ran each; at the speed above "
+            "where no job of the method has finished):"
+        )
+        print("| method | task | jobs | finished | h/job | basis | core-h |")
+        print("|---|---|---|---|---|---|---|")
+        for row in at.rows:
+            print(
+                f"| {row['label']} | {row['task']} | {row['jobs']} | {row['finished']} | "
+                f"{row['hours_per_job']:.2f} | {row['basis']} | {row['core_hours']:.1f} |"
+            )
+        print(
+            f"Total: {at.total_seconds / 3600:.1f} core-hours, at least "
+            f"{at.wall_seconds(args.n_jobs) / 3600:.1f} h with {args.n_jobs} jobs at a time"
+        )
     return 0
+
+
+def recorded_seconds(
+    jobs: list[ProtocolJob], status: dict[str, str], out: Path, logs: Path
+) -> dict[tuple[str, str], list[float]]:
+    """The training + evaluation seconds in each finished job's settings file, per (label, task)."""
+    durations: dict[tuple[str, str], list[float]] = {}
+    for job in jobs:
+        if status.get(job.key) != "done":
+            continue
+        try:
+            seconds = json.loads(JobFiles.of(job, out, logs).settings.read_text())["seconds"]
+            total = float(seconds["train"]) + float(seconds["evaluate"])
+        except (OSError, ValueError, KeyError, TypeError):
+            continue  # a settings file without both durations counts as none
+        durations.setdefault((job.label, job.env_id), []).append(total)
+    return durations
 
 
 def main(argv: list[str] | None = None) -> int:

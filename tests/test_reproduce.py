@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -270,6 +271,34 @@ def test_committed_protocols_and_the_paper_dry_run(tmp_path, capsys):
     assert "env steps not counted" in out
     assert "-params 'policy_kwargs:dict(net_arch=[256, 256, 256])' batch_size:256" in out
     assert not (tmp_path / "r").exists()  # a dry run writes nothing
+
+
+def test_dry_run_estimates_what_is_left_from_the_durations_finished_jobs_recorded(tmp_path, capsys):
+    protocol = write_protocol(tmp_path / "tiny.yml", seeds=4)
+    jobs = load_protocol(protocol).jobs()  # mpo and mpac_fixed, seeds 0-3, seed by seed
+    out, logs = tmp_path / "res", tmp_path / "logs"
+    (out / "episodes").mkdir(parents=True)
+    # mpo seeds 0-2 finished in 1 h, 1.5 h and 4 h (train + evaluate); mpac_fixed has no finished job
+    for i, train in ((0, 3000), (2, 4800), (4, 13800)):
+        (out / "episodes" / f"{jobs[i].key}.csv").write_text("algo\n")
+        settings = {"job": jobs[i].settings(), "seconds": {"train": train, "evaluate": 600}}
+        (out / "episodes" / f"{jobs[i].key}.settings.json").write_text(json.dumps(settings))
+    argv = [str(protocol), "-o", str(out), "-f", str(logs), "--dry-run", "--n-jobs", "2"]
+    assert load_script("reproduce").main([*argv, "--updates-per-second", "0.001"]) == 0
+    printed = capsys.readouterr().out
+    assert "still to run: 5 jobs, 5.6 core-hours" in printed  # 4 updates / 0.001 per s = 1.11 h per job
+    table = printed[printed.index("Still to run, at the durations the finished jobs recorded") :]
+    assert "| mpo | CartpoleSwingup-RWRL | 1 | 3 | 1.50 | recorded | 1.5 |" in table  # the median
+    assert "| mpac_fixed | CartpoleSwingup-RWRL | 4 | 0 | 1.11 | speed | 4.4 |" in table
+    assert "Total: 5.9 core-hours, at least 3.0 h with 2 jobs at a time" in table
+    # a settings file without durations (an older one) counts as no finished job
+    (out / "episodes" / f"{jobs[2].key}.settings.json").write_text(json.dumps({"job": jobs[2].settings()}))
+    assert load_script("reproduce").main([*argv, "--updates-per-second", "0.001"]) == 0
+    assert "| mpo | CartpoleSwingup-RWRL | 1 | 2 | 2.50 | recorded | 2.5 |" in capsys.readouterr().out
+    # nothing finished: no such table
+    shutil.rmtree(out / "episodes")
+    assert load_script("reproduce").main([*argv, "--updates-per-second", "0.001"]) == 0
+    assert "at the durations the finished jobs recorded" not in capsys.readouterr().out
 
 
 # --------------------------------------------------------------------------- running a protocol
