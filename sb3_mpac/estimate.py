@@ -148,6 +148,21 @@ class Estimate:
         return max(self.total_seconds / max(1, n_parallel), self.longest_job_seconds)
 
 
+def _groups(jobs: Sequence[ProtocolJob]) -> dict[tuple[str, str], list[ProtocolJob]]:
+    """The jobs per (label, task), in the order they come."""
+    groups: dict[tuple[str, str], list[ProtocolJob]] = {}
+    for job in jobs:
+        groups.setdefault((job.label, job.env_id), []).append(job)
+    return groups
+
+
+def _estimate(rows: list[dict[str, Any]], env_steps_counted: bool) -> Estimate:
+    """The totals of rows with ``jobs`` and ``hours_per_job``."""
+    seconds = [(row["hours_per_job"] * 3600, row["jobs"]) for row in rows]
+    total = sum(per_job * n for per_job, n in seconds)
+    return Estimate(rows, total, max((per_job for per_job, _ in seconds), default=0.0), env_steps_counted)
+
+
 def estimate_compute(jobs: Sequence[ProtocolJob], speeds: dict[tuple[str, str], Speed]) -> Estimate:
     """
     Seconds per job = updates / updates-per-second (+ env steps / steps-per-second when known).
@@ -156,11 +171,8 @@ def estimate_compute(jobs: Sequence[ProtocolJob], speeds: dict[tuple[str, str], 
     :param speeds: ``(label, task) -> Speed``
     :return: the estimate
     """
-    groups: dict[tuple[str, str], list[ProtocolJob]] = {}
-    for job in jobs:
-        groups.setdefault((job.label, job.env_id), []).append(job)
-    rows, total, longest, with_env = [], 0.0, 0.0, True
-    for (label, task), group in groups.items():
+    rows, with_env = [], True
+    for (label, task), group in _groups(jobs).items():
         speed = speeds[(label, task)]
         updates = job_updates(group[0])
         steps = job_env_steps(group[0])
@@ -183,9 +195,7 @@ def estimate_compute(jobs: Sequence[ProtocolJob], speeds: dict[tuple[str, str], 
                 "core_hours": seconds * len(group) / 3600,
             }
         )
-        total += seconds * len(group)
-        longest = max(longest, seconds)
-    return Estimate(rows, total, longest, with_env)
+    return _estimate(rows, with_env)
 
 
 def estimate_from_durations(
@@ -205,24 +215,19 @@ def estimate_from_durations(
         (``"recorded"``, or ``"speed"`` where ``timed`` gave the seconds)
     """
     timed_hours = {(row["label"], row["task"]): row["hours_per_job"] for row in timed.rows}
-    groups: dict[tuple[str, str], int] = {}
-    for job in jobs:
-        groups[(job.label, job.env_id)] = groups.get((job.label, job.env_id), 0) + 1
-    rows, total, longest = [], 0.0, 0.0
-    for (label, task), count in groups.items():
+    rows = []
+    for (label, task), group in _groups(jobs).items():
         recorded = durations.get((label, task), [])
-        seconds = statistics.median(recorded) if recorded else timed_hours[(label, task)] * 3600
+        hours = statistics.median(recorded) / 3600 if recorded else timed_hours[(label, task)]
         rows.append(
             {
                 "label": label,
                 "task": task,
-                "jobs": count,
+                "jobs": len(group),
                 "finished": len(recorded),
-                "hours_per_job": seconds / 3600,
-                "core_hours": seconds * count / 3600,
+                "hours_per_job": hours,
+                "core_hours": hours * len(group),
                 "basis": "recorded" if recorded else "speed",
             }
         )
-        total += seconds * count
-        longest = max(longest, seconds)
-    return Estimate(rows, total, longest, timed.env_steps_counted)
+    return _estimate(rows, timed.env_steps_counted)

@@ -116,6 +116,8 @@ RESERVED_HYPERPARAMS: dict[str, str] = {
 }
 #: Zoo-level hyperparameters (not arguments of the algorithm class) a protocol may set
 ZOO_HYPERPARAMS: tuple[str, ...] = ("policy", "normalize", "n_envs", "monitor_kwargs")
+#: how each attempt at a job starts in its job log (:meth:`ProtocolJob.log_path`; reproduce.py writes it)
+JOB_LOG_START = "#### reproduce.py job start"
 _LABEL = re.compile(r"[a-z][a-z0-9_]*")
 
 
@@ -203,6 +205,18 @@ class ProtocolJob:
     def name(self) -> str:
         """How messages name the job: ``<label>/<env>/seed <S>``."""
         return f"{self.label}/{self.env_id}/seed {self.seed}"
+
+    def log_path(self, logs: str | Path) -> Path:
+        """The job's log in a protocol's log folder ``logs``: the output of every attempt at the job."""
+        return Path(logs) / "job_logs" / f"{self.key}.log"
+
+    def finished_line(self, n_rows: int, csv: str | Path) -> str:
+        """The line of the job's log that says it finished: its ``n_rows`` episodes are in ``csv``."""
+        return f"[reproduce] {self.name}: {n_rows} episodes -> {csv}"
+
+    def log_says_finished(self, text: str) -> bool:
+        """Whether a job log's ``text`` holds :meth:`finished_line` (any row count and CSV)."""
+        return re.search(re.escape(f"[reproduce] {self.name}: ") + r"\d+ episodes -> ", text) is not None
 
     def train_settings(self) -> dict[str, Any]:
         """What makes the trained model (compared before a trained model is reused)."""

@@ -87,7 +87,7 @@ from pathlib import Path
 from typing import Any
 
 from sb3_mpac.jobs import BACKENDS, ProcessJob, init_ray, load_script, run_jobs
-from sb3_mpac.protocol import Protocol, ProtocolJob, load_protocol
+from sb3_mpac.protocol import JOB_LOG_START, Protocol, ProtocolJob, load_protocol
 
 SCRIPTS = Path(__file__).resolve().parent
 EPISODES, REPORT, STAGING, LOCK = "episodes", "report", ".staging", ".reproduce.lock"
@@ -213,7 +213,7 @@ class JobFiles:
             settings=out / EPISODES / f"{job.key}.settings.json",
             staging=out / STAGING / job.key,
             train_dir=logs / job.key,
-            log=logs / "job_logs" / f"{job.key}.log",
+            log=job.log_path(logs),
         )
 
 
@@ -369,7 +369,7 @@ def run_job_here(spec: dict[str, Any]) -> int:
         os.fsync(f.fileno())
     os.replace(staged, files.csv)  # the commit point: the job is finished once its CSV is here
     shutil.rmtree(files.staging, ignore_errors=True)
-    print(f"[reproduce] {job.name}: {n_rows} episodes -> {files.csv}", flush=True)
+    print(job.finished_line(n_rows, files.csv), flush=True)
     return 0
 
 
@@ -404,7 +404,7 @@ def process_job(job: ProtocolJob, files: JobFiles, out: Path, logs: Path) -> Pro
     """The process that runs one job (``reproduce.py --run-job``), with its log."""
     spec = {"job": job.to_dict(), "out": str(out), "logs": str(logs)}
     header = (
-        f"#### reproduce.py job start {datetime.datetime.now().isoformat(timespec='seconds')}: {job.name}",
+        f"{JOB_LOG_START} {datetime.datetime.now().isoformat(timespec='seconds')}: {job.name}",
         f"$ {shlex.join(['python', 'scripts/train.py', *job.train_argv(files.train_dir)])}",
         f"$ {shlex.join(['python', 'scripts/evaluate.py', *job.eval_argv(files.train_dir, files.staging)])}",
     )
@@ -499,8 +499,8 @@ def dry_run(
                 f"  {label} on {task}: {s.updates_per_second:.2f} updates/s, {s.steps_per_second:.0f} steps/s"
             )
         how = f"measured here ({args.timing_device}, {protocol.training['threads']} thread(s) per job)"
-    estimate = estimate_compute(jobs, speeds)
-    remaining = estimate_compute([j for j in jobs if status[j.key] != "done"], speeds) if jobs else estimate
+    todo = [j for j in jobs if status[j.key] != "done"]
+    estimate, remaining = estimate_compute(jobs, speeds), estimate_compute(todo, speeds)
     print(f"\nCompute estimate (speed {how}):")
     print("| method | task | jobs | updates/job | env steps/job | updates/s | env steps/s | h/job | core-h |")
     print("|---|---|---|---|---|---|---|---|---|")
@@ -511,15 +511,13 @@ def dry_run(
             f"{row['env_steps_per_job']} | {row['updates_per_second']:.2f} | {sps} | "
             f"{row['hours_per_job']:.2f} | {row['core_hours']:.1f} |"
         )
-    n_todo = sum(status[j.key] != "done" for j in jobs)
     print(
         f"Total: {estimate.total_seconds / 3600:.1f} core-hours for {len(jobs)} jobs (one core each); "
-        f"still to run: {n_todo} jobs, {remaining.total_seconds / 3600:.1f} core-hours, at least "
+        f"still to run: {len(todo)} jobs, {remaining.total_seconds / 3600:.1f} core-hours, at least "
         f"{remaining.wall_seconds(args.n_jobs) / 3600:.1f} h with {args.n_jobs} jobs at a time"
     )
     if not estimate.env_steps_counted:
         print("(env steps not counted: give --steps-per-second, or let the dry run measure)")
-    todo = [j for j in jobs if status[j.key] != "done"]
     durations = recorded_seconds(protocol.jobs(), status, Path(args.out), Path(args.log_folder))
     if todo and durations:
         at = estimate_from_durations(todo, durations, remaining)
@@ -545,16 +543,28 @@ def dry_run(
 def recorded_seconds(
     jobs: list[ProtocolJob], status: dict[str, str], out: Path, logs: Path
 ) -> dict[tuple[str, str], list[float]]:
-    """The training + evaluation seconds in each finished job's settings file, per (label, task)."""
+    """
+    The training + evaluation seconds of each finished job, per (label, task): from its settings file,
+    the training's from the trained marker in its run folder where the job kept an earlier run's model
+    (its settings then record the evaluation only). A job with either missing counts as none.
+
+    :param jobs: the protocol's jobs
+    :param status: :func:`job_status` of each (by key); only ``"done"`` jobs are read
+    :param out: the results folder
+    :param logs: the log folder
+    """
     durations: dict[tuple[str, str], list[float]] = {}
     for job in jobs:
         if status.get(job.key) != "done":
             continue
+        files = JobFiles.of(job, out, logs)
         try:
-            seconds = json.loads(JobFiles.of(job, out, logs).settings.read_text())["seconds"]
+            seconds = json.loads(files.settings.read_text())["seconds"]
+            if "train" not in seconds:
+                seconds["train"] = json.loads((files.train_dir / TRAINED_MARKER).read_text())["seconds"]
             total = float(seconds["train"]) + float(seconds["evaluate"])
         except (OSError, ValueError, KeyError, TypeError):
-            continue  # a settings file without both durations counts as none
+            continue
         durations.setdefault((job.label, job.env_id), []).append(total)
     return durations
 

@@ -32,6 +32,7 @@ import pandas as pd
 from sb3_mpac.evaluation.curves import CURVE_COLUMNS, job_evaluations, plot_training_curves, write_curves_csv
 from sb3_mpac.evaluation.train_log import (
     DIAGNOSTIC_COLUMNS,
+    NoTrainingTables,
     job_diagnostics,
     plot_cost_mode,
     write_diagnostics_csv,
@@ -70,16 +71,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: no finished job in {out / 'episodes'}", file=sys.stderr)
         return 2
     try:
-        old_curves = read_rows(out / CSV_NAME, CURVE_COLUMNS)
-        old_diagnostics = read_rows(out / DIAGNOSTICS_CSV, DIAGNOSTIC_COLUMNS)
-        curves, missing = gather(finished, lambda job: job_evaluations(job, logs / job.key), old_curves)
-        # a job log without training tables (a protocol trained with verbose 0) is like no log
-        diagnostics, unlogged = gather(
-            finished,
-            lambda job: job_diagnostics(job, logs / "job_logs" / f"{job.key}.log"),
-            old_diagnostics,
-            absent=(FileNotFoundError, ValueError),
-        )
+        old = read_rows(out / CSV_NAME, CURVE_COLUMNS)
+        curves, missing = gather(finished, lambda job: job_evaluations(job, logs / job.key), old)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -92,24 +85,53 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{len(curves)} of {len(finished)} finished jobs -> {out / CSV_NAME}, {out / PNG_NAME}")
     for job in missing:
         print(f"note: {job.name}: finished, but no evaluations.npz under {logs} and no rows in {CSV_NAME}")
+    return write_diagnostics(finished, out, logs)
+
+
+def write_diagnostics(finished: list[ProtocolJob], out: Path, logs: Path) -> int:
+    """
+    ``training_diagnostics.csv`` and ``.png`` of the finished jobs from their job logs (see the module
+    docstring); nothing when no job has a log with training tables or rows in the CSV.
+
+    :param finished: the finished jobs
+    :param out: the results folder
+    :param logs: the jobs' log folder
+    :return: exit code (2: the CSV there has other columns; it is left as it is)
+    """
+    try:
+        old = read_rows(out / DIAGNOSTICS_CSV, DIAGNOSTIC_COLUMNS)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    # a log of an unfinished attempt, or one trained with verbose 0, is like no log: the CSV's rows stay
+    diagnostics, unlogged = gather(
+        finished,
+        lambda job: job_diagnostics(job, job.log_path(logs)),
+        old,
+        absent=(FileNotFoundError, NoTrainingTables),
+    )
     if diagnostics:
         table = pd.concat(diagnostics, ignore_index=True)
         write_diagnostics_csv(table, out / DIAGNOSTICS_CSV)
         drawn = plot_cost_mode(table, out / DIAGNOSTICS_PNG)
+        if not drawn:  # no job logs a cost mode: a figure of an earlier run would be stale
+            (out / DIAGNOSTICS_PNG).unlink(missing_ok=True)
         print(f"{len(diagnostics)} of {len(finished)} finished jobs -> {out / DIAGNOSTICS_CSV}", end="")
         print(f", {out / DIAGNOSTICS_PNG}" if drawn else " (no job logs a cost mode: no figure)")
     for job in unlogged:
-        where = logs / "job_logs"
         print(
-            f"note: {job.name}: finished, but no job log with training tables under {where}"
-            f" and no rows in {DIAGNOSTICS_CSV}"
+            f"note: {job.name}: finished, but no finished job log with training tables under "
+            f"{logs / 'job_logs'} and no rows in {DIAGNOSTICS_CSV}"
         )
     return 0
 
 
 def read_rows(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
-    """The rows already in ``path`` (none when there is no such file).
+    """
+    The rows already in ``path`` (none when there is no such file).
 
+    :param path: a CSV this script wrote
+    :param columns: the columns it must have
     :raises ValueError: its columns are not ``columns``
     """
     if not path.is_file():
@@ -131,6 +153,10 @@ def gather(
     ``absent``: the job ran on another one), the job's rows already in ``old``, so that nothing committed
     is lost.
 
+    :param finished: the finished jobs
+    :param read: a job's rows from its files here
+    :param old: the rows already in the CSV
+    :param absent: the exceptions of ``read`` that mean "not here"
     :return: the frames, and the jobs with neither
     """
     frames, missing = [], []

@@ -20,7 +20,7 @@ import yaml
 from script_loader import load_script
 
 from sb3_mpac.estimate import count_updates, job_updates, measure_speed
-from sb3_mpac.protocol import ProtocolError, load_protocol, parse_protocol, python_literal
+from sb3_mpac.protocol import JOB_LOG_START, ProtocolError, load_protocol, parse_protocol, python_literal
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = "CartpoleSwingup-RWRL"
@@ -295,6 +295,13 @@ def test_dry_run_estimates_what_is_left_from_the_durations_finished_jobs_recorde
     (out / "episodes" / f"{jobs[2].key}.settings.json").write_text(json.dumps({"job": jobs[2].settings()}))
     assert load_script("reproduce").main([*argv, "--updates-per-second", "0.001"]) == 0
     assert "| mpo | CartpoleSwingup-RWRL | 1 | 2 | 2.50 | recorded | 2.5 |" in capsys.readouterr().out
+    # a retry that kept an earlier run's model records the evaluation; the training's is in its marker
+    settings = {"job": jobs[2].settings(), "seconds": {"evaluate": 600}}
+    (out / "episodes" / f"{jobs[2].key}.settings.json").write_text(json.dumps(settings))
+    (logs / jobs[2].key).mkdir(parents=True)
+    (logs / jobs[2].key / "trained.json").write_text(json.dumps({"seconds": 4800}))
+    assert load_script("reproduce").main([*argv, "--updates-per-second", "0.001"]) == 0
+    assert "| mpo | CartpoleSwingup-RWRL | 1 | 3 | 1.50 | recorded | 1.5 |" in capsys.readouterr().out
     # nothing finished: no such table
     shutil.rmtree(out / "episodes")
     assert load_script("reproduce").main([*argv, "--updates-per-second", "0.001"]) == 0
@@ -348,6 +355,9 @@ def test_two_job_protocol_end_to_end_rerun_and_refusals(tmp_path, capsys, monkey
     assert "train/cost_mode_fraction" in keys["mpac_fixed"] and "train/cost_mode_fraction" not in keys["mpo"]
     assert {"train/policy_std", "train/phi_reward"} <= keys["mpo"] and "train/phi_task" in keys["mpac_fixed"]
     assert "training_diagnostics.png" in names
+    for job in load_protocol(protocol).jobs():  # what the diagnostics read: each attempt's start, the end
+        text = job.log_path(tmp_path / "logs").read_text()
+        assert text.startswith(JOB_LOG_START) and job.log_says_finished(text)
 
     # the report is what scripts/report.py writes from the committed episode CSVs, byte for byte
     command = reproduce.report_command(load_protocol(protocol), Path("res"))

@@ -8,8 +8,10 @@ parses those tables back into a small long-format table (``training_diagnostics.
 job, dump and key) and draws the safety switch's cost-mode fraction (``training_diagnostics.png``),
 so that statements about how a method trained can be checked from committed files.
 
-The values are what the table printed: SB3 rounds them to 3 significant digits. A ``train/`` value is
-the mean over the gradient steps of the last ``train()`` call before the dump.
+The values are what the table printed: SB3 prints a float to 3 significant digits (an int in full).
+A ``train/`` value is the mean over the gradient steps of the last ``train()`` call before the dump.
+Only a finished job's log is read (its :meth:`~sb3_mpac.protocol.ProtocolJob.finished_line` is in it),
+and of its attempts the last one that trained (a retry that kept an earlier model trains nothing).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from pathlib import Path
 import pandas as pd
 
 from sb3_mpac.evaluation.report import CSV_FLOAT_FORMAT, _plt, display_name, order_methods
-from sb3_mpac.protocol import ProtocolJob
+from sb3_mpac.protocol import JOB_LOG_START, ProtocolJob
 
 DIAGNOSTIC_COLUMNS = ("label", "env", "seed", "timesteps", "key", "value")
 #: the keys kept (shell patterns): the safety switch and multiplier, the weights, the cost, the policy
@@ -36,8 +38,10 @@ DIAGNOSTIC_KEYS = (
     "train/policy_std",
     "train/temperature",
 )
-#: the line reproduce.py writes before each attempt at a job; a log may hold several attempts
-JOB_START = "#### reproduce.py job start"
+
+
+class NoTrainingTables(ValueError):
+    """A job log that is not a finished job's, or whose attempts printed no training table (verbose 0)."""
 
 
 def parse_sb3_tables(text: str) -> list[dict[str, float]]:
@@ -45,7 +49,8 @@ def parse_sb3_tables(text: str) -> list[dict[str, float]]:
     The key/value tables of SB3's ``stdout`` logger output (``HumanOutputFormat``) in ``text``.
 
     A table is the block between two dashed lines; ``| section/ |  |`` rows give the prefix of the
-    indented ``|    name | value |`` rows under them. Rows whose value is not a number are skipped.
+    indented ``|    name | value |`` rows under them. Rows whose value is not a number, and keys SB3
+    truncated (ending in ``...``), are skipped.
 
     :param text: the captured output
     :return: one ``{"section/name": value}`` dict per table, in the order printed
@@ -65,18 +70,21 @@ def parse_sb3_tables(text: str) -> list[dict[str, float]]:
                 tables.append(current)
             current = None
             continue
-        cells = [cell.strip() for cell in stripped[1:-1].split("|")]
+        cells = stripped[1:-1].split("|")
         if len(cells) != 2:
             continue
-        name, value = cells
+        indented = cells[0].startswith("    ")  # "| " + SB3's 3-space indent of the keys under a tag
+        name, value = cells[0].strip(), cells[1].strip()
         if name.endswith("/") and not value:
             section = name
+            continue
+        if name.endswith("..."):  # SB3 cut a key longer than its max_length: not the key's name
             continue
         try:
             number = float(value)
         except ValueError:
             continue
-        current[section + name] = number
+        current[(section if indented else "") + name] = number
     if current:
         tables.append(current)
     return tables
@@ -86,32 +94,45 @@ def job_diagnostics(
     job: ProtocolJob, log: str | Path, keys: tuple[str, ...] = DIAGNOSTIC_KEYS
 ) -> pd.DataFrame:
     """
-    One job's diagnostics from its job log: the tables of its last attempt that hold a ``train/`` key.
+    One finished job's diagnostics from its job log: the kept keys of every table (with a
+    ``time/total_timesteps``) of the last attempt that printed a ``train/`` key.
 
     :param job: the protocol job
-    :param log: its job log (``<logs>/job_logs/<job key>.log``)
+    :param log: its job log (:meth:`~sb3_mpac.protocol.ProtocolJob.log_path`)
     :param keys: shell patterns of the keys to keep
     :return: rows of :data:`DIAGNOSTIC_COLUMNS`, ``timesteps`` from the table's ``time/total_timesteps``
     :raises FileNotFoundError: no such log
-    :raises ValueError: the last attempt printed no training table (the log is not a finished job's)
+    :raises NoTrainingTables: the log does not say the job finished, or no attempt printed a training
+        table
     """
     text = Path(log).read_text(errors="replace")
-    last_attempt = text[text.rfind(JOB_START) :] if JOB_START in text else text
-    rows = []
-    for table in parse_sb3_tables(last_attempt):
-        if "time/total_timesteps" not in table or not any(k.startswith("train/") for k in table):
-            continue
-        steps = int(table["time/total_timesteps"])
-        for key, value in table.items():
-            if any(fnmatch.fnmatchcase(key, pattern) for pattern in keys) and math.isfinite(value):
-                rows.append((job.label, job.env_id, job.seed, steps, key, value))
-    if not rows:
-        raise ValueError(f"{job.name}: {log} has no training table in its last attempt")
+    if not job.log_says_finished(text):
+        raise NoTrainingTables(f"{job.name}: {log} is not a finished job's log")
+    attempts = [JOB_LOG_START + part for part in text.split(JOB_LOG_START)[1:]] or [text]
+    for attempt in reversed(attempts):
+        tables = [
+            t for t in parse_sb3_tables(attempt) if math.isfinite(t.get("time/total_timesteps", math.nan))
+        ]
+        if any(key.startswith("train/") for table in tables for key in table):
+            break
+    else:
+        raise NoTrainingTables(f"{job.name}: no attempt in {log} printed a training table")
+    rows = [
+        (job.label, job.env_id, job.seed, int(table["time/total_timesteps"]), key, value)
+        for table in tables
+        for key, value in table.items()
+        if any(fnmatch.fnmatchcase(key, pattern) for pattern in keys) and math.isfinite(value)
+    ]
     return pd.DataFrame(rows, columns=list(DIAGNOSTIC_COLUMNS))
 
 
 def write_diagnostics_csv(diagnostics: pd.DataFrame, path: str | Path) -> None:
-    """``training_diagnostics.csv`` with the report's float format, sorted by job, steps and key."""
+    """
+    ``training_diagnostics.csv`` with the report's float format, sorted by job, steps and key.
+
+    :param diagnostics: rows of :func:`job_diagnostics`
+    :param path: the CSV
+    """
     ordered = diagnostics.sort_values(["label", "env", "seed", "timesteps", "key"], kind="stable")
     ordered.to_csv(path, index=False, float_format=CSV_FLOAT_FORMAT)
 
