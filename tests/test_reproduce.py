@@ -493,6 +493,12 @@ def test_committed_report_is_what_the_report_code_computes_from_the_committed_cs
     )
 
 
+def job_keys(rows) -> set[str]:
+    """The job keys (``<label>_<env>_seed<S>``) of a results table's rows."""
+    keys = rows[["label", "env", "seed"]].drop_duplicates().itertuples(index=False)
+    return {f"{label}_{env}_seed{seed}" for label, env, seed in keys}
+
+
 @pytest.mark.parametrize("results", RESULTS, ids=lambda path: path.name)
 def test_committed_training_curves_cover_exactly_the_committed_jobs(results):
     import pandas as pd
@@ -500,9 +506,7 @@ def test_committed_training_curves_cover_exactly_the_committed_jobs(results):
     if not (results / "training_curves.csv").is_file():
         pytest.skip(f"{results} has no training_curves.csv")
     curves = pd.read_csv(results / "training_curves.csv")
-    keys = curves[["label", "env", "seed"]].drop_duplicates().itertuples(index=False)
-    jobs = {f"{label}_{env}_seed{seed}" for label, env, seed in keys}
-    assert jobs == {p.stem for p in (results / "episodes").glob("*.csv")}
+    assert job_keys(curves) == {p.stem for p in (results / "episodes").glob("*.csv")}
     protocol = load_protocol(results / "protocol.yml")
     steps = protocol.training["eval_freq"] * np.arange(
         1, protocol.n_timesteps // protocol.training["eval_freq"] + 1
@@ -518,9 +522,8 @@ def test_committed_training_diagnostics_are_of_committed_jobs_and_consistent(res
     if not (results / "training_diagnostics.csv").is_file():
         pytest.skip(f"{results} has no training_diagnostics.csv")
     diagnostics = pd.read_csv(results / "training_diagnostics.csv")
-    keys = diagnostics[["label", "env", "seed"]].drop_duplicates().itertuples(index=False)
-    jobs = {f"{label}_{env}_seed{seed}" for label, env, seed in keys}
     # a subset: the logs of jobs that ran on another machine may be there only
+    jobs = job_keys(diagnostics)
     assert jobs and jobs <= {p.stem for p in (results / "episodes").glob("*.csv")}
     n_timesteps = load_protocol(results / "protocol.yml").n_timesteps
     assert diagnostics.timesteps.between(1, n_timesteps).all()
