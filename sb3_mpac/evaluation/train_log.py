@@ -108,7 +108,7 @@ def job_diagnostics(
     text = Path(log).read_text(errors="replace")
     if not job.log_says_finished(text):
         raise NoTrainingTables(f"{job.name}: {log} is not a finished job's log")
-    attempts = [JOB_LOG_START + part for part in text.split(JOB_LOG_START)[1:]] or [text]
+    attempts = text.split(JOB_LOG_START)[1:] or [text]  # the output after each attempt's start line
     for attempt in reversed(attempts):
         tables = [
             t for t in parse_sb3_tables(attempt) if math.isfinite(t.get("time/total_timesteps", math.nan))
