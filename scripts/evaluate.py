@@ -2,7 +2,7 @@
 
 Example::
 
-    python scripts/evaluate.py -f logs --algo mpac --env WalkerWalk-RWRL -o results/
+    python scripts/evaluate.py -f logs --algo mpac --env WalkerWalk-RWRL -o runs/results
     python scripts/evaluate.py -f logs --algo mpac mpo --env CartpoleSwingup-RWRL --levels 5 --episodes 1
 
 Per (method, env) one CSV ``<out>/<label>_<env>.csv``, one row per episode:
@@ -49,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--episodes", type=int, default=DEFAULT_EPISODES, help="episodes per value (default: 3)"
     )
-    parser.add_argument("-o", "--out", default="results", help="results folder (default: results)")
+    parser.add_argument("-o", "--out", default="runs/results", help="results folder (default: runs/results)")
     parser.add_argument(
         "--n-jobs", type=int, default=os.cpu_count() or 1, help="worker processes (default: cores)"
     )

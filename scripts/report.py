@@ -2,7 +2,7 @@
 
 Example::
 
-    python scripts/report.py results/ -o report/
+    python scripts/report.py runs/results -o runs/report
 
 Writes ``table1.md``, ``table1.csv``, ``ranks.csv``, ``nominal.csv`` (each seed at the unperturbed
 value), ``paper_comparison.md`` (Table 1 beside the paper's), ``report.md`` and the figures
@@ -23,7 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     formatter = argparse.RawDescriptionHelpFormatter
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=formatter)
     parser.add_argument("results", nargs="+", help="results CSV files or folders (searched for *.csv)")
-    parser.add_argument("-o", "--out", default="report", help="output folder (default: report)")
+    parser.add_argument("-o", "--out", default="runs/report", help="output folder (default: runs/report)")
     parser.add_argument("--reference", default="mpo", help="method to normalize to (default: mpo)")
     parser.add_argument("--cost-limit", type=float, default=DEFAULT_COST_LIMIT, help="episode cost budget B")
     parser.add_argument("--reps", type=int, default=2000, help="bootstrap replications (default: 2000)")

@@ -3,7 +3,7 @@
 Example::
 
     python scripts/sweep.py --algos mpac mpo crpo vdsafe ramu dr \\
-        --envs CartpoleSwingup-RWRL WalkerWalk-RWRL --seeds 5 -f logs -o results --report report
+        --envs CartpoleSwingup-RWRL WalkerWalk-RWRL --seeds 5 -f logs -o runs/results --report runs/report
     python scripts/sweep.py ... --backend ray --address auto     # pip install 'sb3_mpac[ray]'
 
 One job = ``scripts/train.py --algo A --env E --seed S -uuid`` (skipped when a model of that
@@ -67,7 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--first-seed", type=int, default=0, help="seeds are first-seed ... first-seed + seeds - 1"
     )
     parser.add_argument("-f", "--log-folder", default="logs", help="RL Zoo log folder (default: logs)")
-    parser.add_argument("-o", "--out", default="results", help="results folder (default: results)")
+    parser.add_argument("-o", "--out", default="runs/results", help="results folder (default: runs/results)")
     parser.add_argument(
         "--train-args", default="", help='extra train.py arguments, one string (e.g. "-n 50000")'
     )
