@@ -61,6 +61,41 @@ def write_curves_csv(curves: pd.DataFrame, path: str | Path) -> None:
     curves.to_csv(path, index=False, float_format=CSV_FLOAT_FORMAT)
 
 
+def method_panels(methods: list[str], rows_per_method: int, panel_height: float, columns: int):
+    """
+    A figure with a block of ``rows_per_method`` panels stacked per method, ``columns`` methods per
+    row of blocks; the slots left empty in the last row are switched off.
+
+    :return: ``(plt, fig, panels)``, ``panels[i]`` the axes of method ``i``, top to bottom
+    """
+    plt = _plt()
+    n_cols = min(len(methods), columns)
+    n_blocks = -(-len(methods) // n_cols)
+    fig, axes = plt.subplots(
+        rows_per_method * n_blocks,
+        n_cols,
+        figsize=(2.9 * n_cols + 1.2, panel_height * rows_per_method * n_blocks),
+        squeeze=False,
+    )
+    slots = [
+        [axes[rows_per_method * (i // n_cols) + r, i % n_cols] for r in range(rows_per_method)]
+        for i in range(n_blocks * n_cols)
+    ]
+    for empty in slots[len(methods) :]:
+        for ax in empty:
+            ax.axis("off")
+    return plt, fig, slots[: len(methods)]
+
+
+def save_with_legend(plt, fig, handles: list, labels: list[str], title: str, path: str | Path) -> None:
+    """The legend at the figure's right, the title on top; saved at 110 dpi and closed."""
+    fig.legend(handles, labels, loc="upper right", fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1 - 1.3 / fig.get_figwidth(), 1))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def plot_training_curves(
     curves: pd.DataFrame, path: str | Path, cost_limit: float | None = None, columns: int = 5
 ) -> None:
@@ -76,21 +111,15 @@ def plot_training_curves(
     """
     if curves.empty:
         raise ValueError("No training evaluations to plot")
-    plt = _plt()
     env = sorted(curves["env"].unique())[0]
     sub = curves[curves["env"] == env]
     methods = order_methods(sub["label"].unique())
     seeds = sorted(sub["seed"].unique())
-    n_cols = min(len(methods), columns)
-    n_blocks = -(-len(methods) // n_cols)
-    fig, axes = plt.subplots(
-        2 * n_blocks, n_cols, figsize=(2.9 * n_cols + 1.2, 4.4 * n_blocks), squeeze=False
-    )
+    plt, fig, panels = method_panels(methods, rows_per_method=2, panel_height=2.2, columns=columns)
     top = max(float(sub["return"].max()), 1.0) * 1.05
     cost_top = max(float(np.nanmax(sub["cost"].to_numpy(dtype=float), initial=0.0)), cost_limit or 0.0, 1.0)
     handles = {}
-    for i, m in enumerate(methods):
-        ax_return, ax_cost = axes[2 * (i // n_cols), i % n_cols], axes[2 * (i // n_cols) + 1, i % n_cols]
+    for i, (m, (ax_return, ax_cost)) in enumerate(zip(methods, panels, strict=True)):
         for k, seed in enumerate(seeds):
             run = sub[(sub["label"] == m) & (sub["seed"] == seed)].sort_values("timesteps")
             if run.empty:
@@ -104,18 +133,12 @@ def plot_training_curves(
         ax_return.set_ylim(0, top)
         ax_cost.set_ylim(0, cost_top * 1.05)
         ax_cost.set_xlabel("training steps (k)", fontsize=8)
-        if i % n_cols == 0:
+        if i % min(len(methods), columns) == 0:
             ax_return.set_ylabel("evaluation return")
             ax_cost.set_ylabel("evaluation cost")
-    for i in range(len(methods), n_blocks * n_cols):  # empty slots of the last row
-        axes[2 * (i // n_cols), i % n_cols].axis("off")
-        axes[2 * (i // n_cols) + 1, i % n_cols].axis("off")
     labels = [f"seed {seed}" for seed in handles]
     if cost_limit is not None:
-        handles["budget"] = axes[1, 0].lines[-1]
+        handles["budget"] = panels[0][1].lines[-1]
         labels.append(f"budget {cost_limit:g}")
-    fig.legend(list(handles.values()), labels, loc="upper right", fontsize=8)
-    fig.suptitle(f"{env}: evaluations during training (nominal env, mean over episodes)", fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1 - 1.3 / fig.get_figwidth(), 1))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    title = f"{env}: evaluations during training (nominal env, mean over episodes)"
+    save_with_legend(plt, fig, list(handles.values()), labels, title, path)

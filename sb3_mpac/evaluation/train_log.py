@@ -22,7 +22,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from sb3_mpac.evaluation.report import CSV_FLOAT_FORMAT, _plt, display_name, order_methods
+from sb3_mpac.evaluation.curves import method_panels, save_with_legend
+from sb3_mpac.evaluation.report import CSV_FLOAT_FORMAT, display_name, order_methods
 from sb3_mpac.protocol import JOB_LOG_START, ProtocolJob
 
 DIAGNOSTIC_COLUMNS = ("label", "env", "seed", "timesteps", "key", "value")
@@ -151,15 +152,11 @@ def plot_cost_mode(diagnostics: pd.DataFrame, path: str | Path, columns: int = 5
     if sub.empty:
         return False
     sub = sub[sub["env"] == sorted(sub["env"].unique())[0]]
-    plt = _plt()
     methods = order_methods(sub["label"].unique())
     seeds = sorted(sub["seed"].unique())
-    n_cols = min(len(methods), columns)
-    n_rows = -(-len(methods) // n_cols)
-    fig, axes = plt.subplots(n_rows, n_cols, figsize=(2.9 * n_cols + 1.2, 2.4 * n_rows), squeeze=False)
+    plt, fig, panels = method_panels(methods, rows_per_method=1, panel_height=2.4, columns=columns)
     handles = {}
-    for i, m in enumerate(methods):
-        ax = axes[i // n_cols, i % n_cols]
+    for i, (m, (ax,)) in enumerate(zip(methods, panels, strict=True)):
         for k, seed in enumerate(seeds):
             run = sub[(sub["label"] == m) & (sub["seed"] == seed)].sort_values("timesteps")
             if not run.empty:
@@ -169,20 +166,11 @@ def plot_cost_mode(diagnostics: pd.DataFrame, path: str | Path, columns: int = 5
         ax.set_title(display_name(m), fontsize=9)
         ax.set_ylim(-0.03, 1.03)
         ax.set_xlabel("training steps (k)", fontsize=8)
-        if i % n_cols == 0:
+        if i % min(len(methods), columns) == 0:
             ax.set_ylabel("cost-mode fraction")
-    for i in range(len(methods), n_rows * n_cols):
-        axes[i // n_cols, i % n_cols].axis("off")
-    fig.legend(
-        [handles[s] for s in sorted(handles)],
-        [f"seed {s}" for s in sorted(handles)],
-        loc="upper right",
-        fontsize=8,
-    )
     env = sub["env"].iloc[0]
     title = f"{env}: share of the updates in the safety switch's cost mode (train/cost_mode_fraction)"
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1 - 1.3 / fig.get_figwidth(), 1))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    seeds_drawn = sorted(handles)
+    legend = [handles[s] for s in seeds_drawn], [f"seed {s}" for s in seeds_drawn]
+    save_with_legend(plt, fig, *legend, title, path)
     return True
