@@ -367,3 +367,35 @@ def test_gradient_clipping_of_actor_and_critic(monkeypatch, actor_norm, critic_n
     critic = {id(p) for p in model.critic.parameters()}
     expected = [(norm, group) for norm, group in ((critic_norm, critic), (actor_norm, actor)) if norm]
     assert clipped == expected * 2  # per update: the critic step, then the M-step
+
+
+def test_component_influence_is_what_the_policy_step_uses():
+    model = tiny()
+    model.learn(150)
+    env = SafePointMassEnv()
+    states = np.stack([env.reset(seed=k)[0] for k in range(7)])
+    parts = model.component_influence(states)
+    assert set(parts) == {"phi", "grad_norm", "q"} and all(v.shape == (7, 2) for v in parts.values())
+    obs = th.as_tensor(states)
+    # the weights of the update (Eq. 9-10), one inner step from uniform: softmax(grad_norm / m / tau)
+    np.testing.assert_allclose(parts["phi"], model._component_weights(obs).T.numpy(), rtol=1e-6)
+    expected = th.softmax(th.as_tensor(parts["grad_norm"]) / 2 / model.influence_tau, dim=1)
+    np.testing.assert_allclose(parts["phi"], expected.numpy(), rtol=1e-5)
+    # the gradient norms and values of the reward heads (twin minimum) at the policy's mean action
+    action = model.actor(obs)[0].detach().clamp(-1, 1).requires_grad_(True)
+    q = model.critic(obs, action).view(3, 2, -1).amin(dim=1)[:2]  # members head-major; reward heads
+    grads = [th.autograd.grad(q[i].sum(), action, retain_graph=True)[0] for i in range(2)]
+    np.testing.assert_allclose(parts["q"], q.detach().T.numpy(), rtol=1e-5, atol=1e-6)
+    norms = th.stack([th.linalg.vector_norm(g, dim=1) for g in grads], dim=1)
+    np.testing.assert_allclose(parts["grad_norm"], norms.numpy(), rtol=1e-4, atol=1e-7)
+    # one observation, as for predict
+    single = model.component_influence(states[0])
+    np.testing.assert_allclose(single["phi"], parts["phi"][:1], rtol=1e-6)
+
+
+def test_component_influence_of_fixed_weights_and_a_scalar_reward():
+    fixed_model = tiny(weighting="fixed", fixed_weights=[3.0, 1.0])
+    fixed = fixed_model.component_influence(SafePointMassEnv().reset(seed=0)[0])
+    np.testing.assert_allclose(fixed["phi"], [[0.75, 0.25]])
+    scalar = tiny(env=gym.make("Pendulum-v1")).component_influence(np.zeros((4, 3), dtype=np.float32))
+    assert scalar["phi"].shape == (4, 1) and np.all(scalar["phi"] == 1.0) and np.all(scalar["grad_norm"] >= 0)

@@ -1,0 +1,59 @@
+"""scripts/inspect_influence.py: a saved model's influence table at its own or another policy's states."""
+
+import re
+
+import numpy as np
+from script_loader import load_script
+
+from sb3_mpac.envs.toy import SafePointMassEnv
+from sb3_mpac.mpac import MPAC, MPO
+
+TINY = dict(learning_starts=50, train_freq=25, batch_size=32, buffer_size=2_000, n_action_samples=4)
+
+
+def saved(tmp_path, cls, name, **kwargs):
+    model = cls(
+        "MlpPolicy", SafePointMassEnv(), seed=0, policy_kwargs=dict(net_arch=[16, 16]), **TINY, **kwargs
+    )
+    model.learn(100)
+    model.save(tmp_path / name)
+    return model, str(tmp_path / f"{name}.zip")
+
+
+def rows(out):
+    pattern = r"^\| (\w+) \| ([\d.]+) \[([\d.]+), ([\d.]+)\] \| ([\d.e-]+) \|"
+    return {m[0]: m[1:] for m in re.findall(pattern, out, re.M)}
+
+
+def test_table_is_the_models_component_influence_at_its_episode(tmp_path, capsys):
+    model, path = saved(tmp_path, MPAC, "mpac")
+    script = load_script("inspect_influence")
+    argv = ["--algo", "mpac", "--model", path, "--env", "SafePointMass-v0", "-n", "30", "--seed", "3"]
+    assert script.main(argv) == 0
+    out = capsys.readouterr().out
+    assert "at its own 30 states" in out
+    table = rows(out)
+    assert list(table) == model.component_names == ["goal", "effort"]
+    episode = script.episode_states(model, "SafePointMass-v0", 30, 3)
+    parts = model.component_influence(episode["states"])
+    for i, name in enumerate(model.component_names):
+        mean, low, high, grad = (float(v) for v in table[name])
+        assert mean == round(float(parts["phi"][:, i].mean()), 3) and low <= mean <= high
+        assert np.isclose(grad, parts["grad_norm"][:, i].mean(), rtol=1e-3, atol=1e-4)
+    sums = episode["components"].sum(axis=0)
+    assert f"| {sums[0]:.1f} |" in out.splitlines()[-2]
+
+
+def test_states_of_another_policy_and_bad_input(tmp_path, capsys):
+    _, mpac = saved(tmp_path, MPAC, "mpac")
+    _, mpo = saved(tmp_path, MPO, "mpo")
+    script = load_script("inspect_influence")
+    argv = ["--algo", "mpac", "--model", mpac, "--env", "SafePointMass-v0", "-n", "20"]
+    assert script.main([*argv, "--states-algo", "mpo", "--states-model", mpo]) == 0
+    assert f"mpo {mpo}'s" in capsys.readouterr().out
+    assert script.main([*argv, "--states-model", mpo]) == 2
+    assert "go together" in capsys.readouterr().err
+    assert script.main([*argv[:3], str(tmp_path / "missing.zip"), *argv[4:]]) == 2
+    assert "no such model file" in capsys.readouterr().err
+    assert script.main(["--algo", "mpo", "--model", mpac, "--env", "SafePointMass-v0"]) == 2
+    assert "load it with MPAC.load" in capsys.readouterr().err
