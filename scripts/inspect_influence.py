@@ -20,11 +20,17 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+if TYPE_CHECKING:
+    from stable_baselines3.common.base_class import BaseAlgorithm
 
-def episode_states(policy, env_id: str, steps: int, seed: int) -> dict[str, np.ndarray | float]:
+    from sb3_mpac.mpac import MPAC
+
+
+def episode_states(policy: BaseAlgorithm, env_id: str, steps: int, seed: int) -> dict[str, Any]:
     """
     The states of one deterministic episode of ``policy`` (at most ``steps``), with its reward
     components (``info["vector_reward"]``; empty when the env has none), return and cost.
@@ -50,11 +56,11 @@ def episode_states(policy, env_id: str, steps: int, seed: int) -> dict[str, np.n
     return {"states": np.asarray(states), "components": np.asarray(components), "return": ret, "cost": cost}
 
 
-def influence_table(model, states: np.ndarray, components: np.ndarray) -> str:
+def influence_table(model: MPAC, states: np.ndarray, components: np.ndarray) -> str:
     """The markdown table of ``model.component_influence`` over ``states`` (see the module docstring)."""
     parts = model.component_influence(states)
     names = model.component_names
-    sums = components.sum(axis=0) if components.size else None
+    sums = np.atleast_2d(components).sum(axis=0) if components.size else None
     lines = [
         "| component | phi mean [min, max] | mean ‖grad_a Q‖ | mean Q | episode sum |",
         "|---|---|---|---|---|",
@@ -69,7 +75,7 @@ def influence_table(model, states: np.ndarray, components: np.ndarray) -> str:
     return "\n".join(lines)
 
 
-def load_model(algo: str, path: str, device: str):
+def load_model(algo: str, path: str, device: str) -> MPAC:
     """The model saved at ``path`` by the class behind the Zoo name ``algo``."""
     from sb3_mpac.zoo import algo_class
 
@@ -93,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--device", default="cpu", help="PyTorch device (default cpu)")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
 
+    import gymnasium as gym
+
     import sb3_mpac  # noqa: F401  (registers the envs)
 
     try:
@@ -104,8 +112,17 @@ def main(argv: list[str] | None = None) -> int:
         acting = model
         if args.states_model is not None:
             acting = load_model(args.states_algo, args.states_model, args.device)
+        probe = gym.make(args.env)
+        env_space = probe.observation_space
+        probe.close()
+        for name, loaded in (("--model", model), ("--states-model", acting)):
+            if loaded.observation_space != env_space:
+                raise ValueError(
+                    f"{name} observes {loaded.observation_space}, {args.env} gives {env_space}: "
+                    "was it trained on another env?"
+                )
         episode = episode_states(acting, args.env, args.n_timesteps, args.seed)
-    except (ValueError, FileNotFoundError) as error:
+    except (ValueError, FileNotFoundError, gym.error.Error) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     whose = "its own" if args.states_model is None else f"{args.states_algo} {args.states_model}'s"

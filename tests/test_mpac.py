@@ -378,24 +378,58 @@ def test_component_influence_is_what_the_policy_step_uses():
     assert set(parts) == {"phi", "grad_norm", "q"} and all(v.shape == (7, 2) for v in parts.values())
     obs = th.as_tensor(states)
     # the weights of the update (Eq. 9-10), one inner step from uniform: softmax(grad_norm / m / tau)
-    np.testing.assert_allclose(parts["phi"], model._component_weights(obs).T.numpy(), rtol=1e-6)
     expected = th.softmax(th.as_tensor(parts["grad_norm"]) / 2 / model.influence_tau, dim=1)
     np.testing.assert_allclose(parts["phi"], expected.numpy(), rtol=1e-5)
     # the gradient norms and values of the reward heads (twin minimum) at the policy's mean action
-    action = model.actor(obs)[0].detach().clamp(-1, 1).requires_grad_(True)
-    q = model.critic(obs, action).view(3, 2, -1).amin(dim=1)[:2]  # members head-major; reward heads
-    grads = [th.autograd.grad(q[i].sum(), action, retain_graph=True)[0] for i in range(2)]
-    np.testing.assert_allclose(parts["q"], q.detach().T.numpy(), rtol=1e-5, atol=1e-6)
-    norms = th.stack([th.linalg.vector_norm(g, dim=1) for g in grads], dim=1)
-    np.testing.assert_allclose(parts["grad_norm"], norms.numpy(), rtol=1e-4, atol=1e-7)
+    q, norms = reward_heads_at_the_mean(model, obs, 3)
+    np.testing.assert_allclose(parts["q"], q, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(parts["grad_norm"], norms, rtol=1e-4, atol=1e-7)
     # one observation, as for predict
     single = model.component_influence(states[0])
     np.testing.assert_allclose(single["phi"], parts["phi"][:1], rtol=1e-6)
 
 
+def reward_heads_at_the_mean(model, obs, n_heads):
+    """Q and ||grad_a Q|| of each reward head (twin minimum), straight from the critic: (B, m) each."""
+    action = model.actor(obs)[0].detach().clamp(-1, 1).requires_grad_(True)
+    q = model.critic(obs, action).view(n_heads, 2, -1).amin(dim=1)[:-1]  # members head-major; cost last
+    grads = [th.autograd.grad(q[i].sum(), action, retain_graph=True)[0] for i in range(n_heads - 1)]
+    norms = th.stack([th.linalg.vector_norm(g, dim=1) for g in grads], dim=1)
+    return q.detach().T.numpy(), norms.numpy()
+
+
 def test_component_influence_of_fixed_weights_and_a_scalar_reward():
     fixed_model = tiny(weighting="fixed", fixed_weights=[3.0, 1.0])
-    fixed = fixed_model.component_influence(SafePointMassEnv().reset(seed=0)[0])
-    np.testing.assert_allclose(fixed["phi"], [[0.75, 0.25]])
-    scalar = tiny(env=gym.make("Pendulum-v1")).component_influence(np.zeros((4, 3), dtype=np.float32))
-    assert scalar["phi"].shape == (4, 1) and np.all(scalar["phi"] == 1.0) and np.all(scalar["grad_norm"] >= 0)
+    states = np.stack([SafePointMassEnv().reset(seed=k)[0] for k in range(3)])
+    fixed = fixed_model.component_influence(states)
+    np.testing.assert_allclose(fixed["phi"], [[0.75, 0.25]] * 3)
+    q, norms = reward_heads_at_the_mean(fixed_model, th.as_tensor(states), 3)
+    np.testing.assert_allclose(fixed["q"], q, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(fixed["grad_norm"], norms, rtol=1e-4, atol=1e-7)
+    fixed["phi"][:] = 0.0  # a new array: the model's weights stay
+    np.testing.assert_allclose(fixed_model.component_influence(states[0])["phi"], [[0.75, 0.25]])
+    pendulum = tiny(env=gym.make("Pendulum-v1"))
+    obs = np.random.default_rng(0).normal(size=(4, 3)).astype(np.float32)
+    scalar = pendulum.component_influence(obs)
+    assert scalar["phi"].shape == (4, 1) and np.all(scalar["phi"] == 1.0)
+    q, norms = reward_heads_at_the_mean(pendulum, th.as_tensor(obs), 2)
+    np.testing.assert_allclose(scalar["q"], q, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(scalar["grad_norm"], norms, rtol=1e-4, atol=1e-7)
+
+
+def test_component_influence_under_no_grad_and_of_non_flat_observations():
+    model = tiny()
+    states = np.stack([SafePointMassEnv().reset(seed=k)[0] for k in range(3)])
+    plain = model.component_influence(states)
+    for context in (th.no_grad, th.inference_mode):
+        with context():
+            again = model.component_influence(states)
+        for key in plain:
+            np.testing.assert_array_equal(again[key], plain[key])
+    assert all(p.grad is None for p in model.policy.parameters())
+    # a (2, 2) Box: the policy's features extractor flattens it, here as in the update
+    env = gym.wrappers.ReshapeObservation(SafePointMassEnv(), (2, 2))
+    square = tiny(env=env)
+    parts = square.component_influence(states.reshape(3, 2, 2))
+    assert parts["phi"].shape == (3, 2)
+    np.testing.assert_allclose(parts["phi"].sum(axis=1), 1.0, rtol=1e-6)

@@ -923,28 +923,31 @@ class MPAC(OffPolicyAlgorithm):
         per_member = actions.unsqueeze(1).expand(m, n_c, *rows).reshape(m * n_c, *rows)
         return self.critic(states, per_member, n_members=m * n_c).view(m, n_c, -1).amin(dim=1)
 
-    def component_influence(self, observation: np.ndarray) -> dict[str, np.ndarray]:
+    def component_influence(self, observation: np.ndarray | dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """
-        What the reward objective of the policy step is made of at some states (Eq. 9-11): for each
-        reward component i (the order of ``component_names``) the weight phi_i(s) the policy step uses,
-        the action-gradient norm ||grad_a Q_i(s, a)||_2 that the influence I_i(s) = phi_i(s) ||grad_a Q_i||
-        is computed from, and the head's value Q_i(s, a) (twin minimum), all at a = the policy's mean
-        action (clipped as the critics see it). With fixed weights phi is those weights; with one
-        reward component it is 1.
+        What the reward composite of the policy step (Eq. 11) is made of at some states: for each reward
+        component i (the order of ``component_names``) the weight phi_i(s) (Eq. 9-10; the fixed weights
+        with ``weighting="fixed"``, 1 with one reward component), the action-gradient norm
+        ||grad_a Q_i(s, a)||_2 that the influence I_i(s) = phi_i(s) ||grad_a Q_i|| is computed from, and
+        the head's value Q_i(s, a) (twin minimum), all at a = the policy's mean action, clipped as the
+        critics see it. (Where CRPO's switch is in cost mode, the policy step minimizes the cost instead.)
+        Works under ``th.no_grad()`` and ``th.inference_mode()``; leaves no gradients on the networks.
 
         :param observation: one observation or a batch of them, as for ``predict``
-        :return: ``{"phi": ..., "grad_norm": ..., "q": ...}``, each a ``(B, m)`` array
+        :return: ``{"phi": ..., "grad_norm": ..., "q": ...}``, each a new ``(B, m)`` array
         """
         self.policy.set_training_mode(False)
-        obs, _ = self.policy.obs_to_tensor(observation)
         m = self._risk_weights.shape[0] - 1
-        with th.no_grad():
-            mean = self._critic_actions(self.actor(obs)[0])
-            q = self._reward_heads(obs, mean.expand(m, *mean.shape))
-        grads = per_head_action_grads(self._reward_heads, obs, mean, m)
-        phi = self._component_weights(obs)
+        with th.inference_mode(False):
+            obs_tensor, _ = self.policy.obs_to_tensor(observation)
+            with th.no_grad():
+                obs = self.policy.obs_features(obs_tensor)
+                mean = self._critic_actions(self.actor(obs)[0])
+                q = self._reward_heads(obs, mean.expand(m, *mean.shape))
+            grads = per_head_action_grads(self._reward_heads, obs, mean, m)
+            phi = self._component_weights(obs)
         parts = {"phi": phi, "grad_norm": th.linalg.vector_norm(grads, dim=-1), "q": q}
-        return {key: value.detach().T.cpu().numpy() for key, value in parts.items()}
+        return {key: value.detach().T.cpu().numpy().copy() for key, value in parts.items()}
 
     def _policy_step(self, obs: th.Tensor, phi: th.Tensor, e_step_noise: th.Tensor) -> th.Tensor:
         """E-step on the composite (or safe) objective and the M-step with KL duals (App. D.4)."""
