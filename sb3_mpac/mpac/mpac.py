@@ -904,16 +904,20 @@ class MPAC(OffPolicyAlgorithm):
             self.critic.optimizer.step()
         return head_losses.detach(), q_means, target_range
 
-    def _component_weights(self, obs: th.Tensor) -> th.Tensor:
-        """phi(s) of shape (m, B): influence weights (Eq. 9-10) or the fixed weights."""
+    def _component_weights(self, obs: th.Tensor, grads: th.Tensor | None = None) -> th.Tensor:
+        """
+        phi(s) of shape (m, B): influence weights (Eq. 9-10) or the fixed weights; ``grads``, the
+        reward heads' action gradients at the policy's mean when the caller has them already.
+        """
         m, batch = self._risk_weights.shape[0] - 1, obs.shape[0]
         if self._fixed_phi is not None:
             return self._fixed_phi.unsqueeze(1).expand(m, batch)
         if m == 1:
             return th.ones(1, batch, device=obs.device)
-        with th.no_grad():
-            mean = self._critic_actions(self.actor(obs)[0])
-        grads = per_head_action_grads(self._reward_heads, obs, mean, m)
+        if grads is None:
+            with th.no_grad():
+                mean = self._critic_actions(self.actor(obs)[0])
+            grads = per_head_action_grads(self._reward_heads, obs, mean, m)
         return influence_weights(grads, self.influence_tau, self.influence_iters)
 
     def _reward_heads(self, states: th.Tensor, actions: th.Tensor) -> th.Tensor:
@@ -945,7 +949,7 @@ class MPAC(OffPolicyAlgorithm):
                 mean = self._critic_actions(self.actor(obs)[0])
                 q = self._reward_heads(obs, mean.expand(m, *mean.shape))
             grads = per_head_action_grads(self._reward_heads, obs, mean, m)
-            phi = self._component_weights(obs)
+            phi = self._component_weights(obs, grads)
         parts = {"phi": phi, "grad_norm": th.linalg.vector_norm(grads, dim=-1), "q": q}
         return {key: value.detach().T.cpu().numpy().copy() for key, value in parts.items()}
 
