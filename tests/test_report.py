@@ -121,7 +121,7 @@ def test_known_safety_normalization_iqm_and_every_figure(results, tmp_path):
         path = out["files"][name]
         assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 2000
     md = (tmp_path / "report" / "table1.md").read_text()
-    assert "| MPAC | 70.0 [" in md and "seeds [0, 1]" in md
+    assert "| MPAC | 70.0 [" in md and "| 2 envs, seeds [0, 1], 10 seed x value cells, 20 episodes |" in md
     assert (tmp_path / "report" / "table1.csv").is_file()
     report = (tmp_path / "report" / "report.md").read_text()
     assert "| MPAC | EnvB | torso_length | [0, 1] | 2 in [0.2, 0.3] | 8 |" in report

@@ -676,7 +676,11 @@ def table1_markdown(summary: dict[str, MethodSummary], cost_limit: float, refere
     ]
     for m, s in summary.items():
         seeds = sorted({seed for v in s.seeds.values() for seed in v})
-        rests = f"{len(s.envs)} envs, seeds {seeds}, {s.n_cells} seed x value cells, {s.n_episodes} episodes"
+        n_envs = len(s.envs)
+        rests = (
+            f"{n_envs} env{'' if n_envs == 1 else 's'}, seeds {seeds}, "
+            f"{s.n_cells} seed x value cells, {s.n_episodes} episodes"
+        )
         lines.append(
             f"| {display_name(m)} | {s.safety.fmt(100, 1)} | {s.reward.fmt()} | {s.cost.fmt()} | {rests} |"
         )
