@@ -448,7 +448,8 @@ def test_ray_backend_runs_the_jobs_on_a_local_ray_instance(tmp_path):
 
 
 # --------------------------------------------------------------------------- committed results
-COMMITTED = ROOT / "results" / "cpu_cartpole"
+# the README's CPU table (learning rate 1e-3) and the same table at the paper's learning rate 3e-4
+TABLES = (ROOT / "results" / "cpu_cartpole_lr1e3", ROOT / "results" / "cpu_cartpole")
 
 
 def committed_results() -> list[Path]:
@@ -467,8 +468,15 @@ def committed_results() -> list[Path]:
 RESULTS = committed_results()
 
 
-def test_the_table_run_is_among_the_committed_results():
-    assert COMMITTED in RESULTS
+def test_the_table_runs_are_among_the_committed_results():
+    assert set(TABLES) <= set(RESULTS)
+
+
+@pytest.mark.parametrize("results", TABLES, ids=lambda path: path.name)
+def test_the_readme_tables_have_every_job_of_their_protocol(results):
+    jobs = {job.key for job in load_protocol(results / "protocol.yml").jobs()}
+    assert {p.stem for p in (results / "episodes").glob("*.csv")} == jobs
+    assert all((results / "episodes" / f"{key}.settings.json").is_file() for key in jobs)
 
 
 @pytest.mark.parametrize("results", RESULTS, ids=lambda path: path.name)
@@ -544,16 +552,21 @@ def test_readme_cost_mode_and_weight_numbers_are_those_of_the_committed_diagnost
     readme = " ".join((ROOT / "README.md").read_text().split())
     diagnostics = pd.read_csv(ROOT / "results" / "cpu_cartpole_lr1e3" / "training_diagnostics.csv")
     cost_mode = diagnostics[diagnostics.key == "train/cost_mode_fraction"]
-    mpac = cost_mode[cost_mode.label.str.startswith("mpac")]
+    family = cost_mode[cost_mode.label.str.startswith("mpac")]
+    # MPAC's seed 14 is described on its own; the other MPAC runs together
+    seed14 = (family.label == "mpac") & (family.seed == 14)
+    mpac = family[~seed14]
     late, last = mpac[mpac.timesteps >= 72_000].value.max(), mpac[mpac.timesteps > 90_000].value.max()
     assert (
         f"at most {100 * late:.1f}% of a logged block's updates (at most {100 * last:.1f}% in the last"
         in readme
     )
     assert (
-        f"at least {100 * mpac[mpac.timesteps.between(20_000, 32_000)].value.min():.1f}% from 20k to 32k"
+        f"at least {100 * family[family.timesteps.between(20_000, 32_000)].value.min():.1f}% from 20k to 32k"
         in readme
     )
+    end14 = family[seed14 & (family.timesteps > 90_000)].value
+    assert f"was still in it in {100 * end14.min():.0f}-{100 * end14.max():.0f}% of the updates of its last" in readme
     ends = cost_mode[cost_mode.timesteps > 90_000].groupby("label").value
     lo, hi = ends.min() * 100, ends.max() * 100
     assert f"CRPO ({lo['crpo']:.0f}-{hi['crpo']:.0f}% in its last 10k steps) and RAMU (" in readme
@@ -564,7 +577,10 @@ def test_readme_cost_mode_and_weight_numbers_are_those_of_the_committed_diagnost
 
 def test_readme_shows_the_committed_tables_beside_the_papers():
     readme = (ROOT / "README.md").read_text()
-    assert (COMMITTED / "report" / "paper_comparison.md").read_text() in readme
+    tables = [(results / "report" / "paper_comparison.md").read_text() for results in TABLES]
+    assert all(table in readme for table in tables)
+    # the main table (1e-3) comes first
+    assert readme.index(tables[0]) < readme.index(tables[1])
     # ... and the selection's nominal returns per seed, from its committed report
     selection = (ROOT / "results" / "cpu_cartpole_selection" / "report" / "paper_comparison.md").read_text()
     assert selection[selection.index("| At the nominal") :].rstrip("\n") in readme
