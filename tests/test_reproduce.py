@@ -566,7 +566,8 @@ def test_readme_cost_mode_and_weight_numbers_are_those_of_the_committed_diagnost
         in readme
     )
     end14 = family[seed14 & (family.timesteps > 90_000)].value
-    assert f"was still in it in {100 * end14.min():.0f}-{100 * end14.max():.0f}% of the updates of its last" in readme
+    shares = f"{100 * end14.min():.0f}-{100 * end14.max():.0f}%"
+    assert f"was still in it in {shares} of the updates of its last" in readme
     ends = cost_mode[cost_mode.timesteps > 90_000].groupby("label").value
     lo, hi = ends.min() * 100, ends.max() * 100
     assert f"CRPO ({lo['crpo']:.0f}-{hi['crpo']:.0f}% in its last 10k steps) and RAMU (" in readme
