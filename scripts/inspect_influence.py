@@ -32,42 +32,32 @@ if TYPE_CHECKING:
 
 def episode_states(policy: BaseAlgorithm, env_id: str, steps: int, seed: int) -> dict[str, Any]:
     """
-    The states of one deterministic episode of ``policy`` (at most ``steps``), with its reward
-    components (``info["vector_reward"]``; empty when the env has none), return and cost.
+    One deterministic episode of ``policy`` (at most ``steps``): ``run_episode``'s result with the
+    ``states`` the policy acted on; ``vector_return`` holds the reward components' sums (empty when
+    the env has none).
     """
     import gymnasium as gym
 
+    from sb3_mpac.evaluation.perturbed import run_episode
+
     env = gym.make(env_id)
     try:
-        obs, _ = env.reset(seed=seed)
-        states, components, ret, cost = [], [], 0.0, 0.0
-        for _ in range(steps):
-            action, _ = policy.predict(obs, deterministic=True)
-            states.append(obs)
-            obs, reward, terminated, truncated, info = env.step(action)
-            if "vector_reward" in info:
-                components.append(info["vector_reward"])
-            ret += float(reward)
-            cost += float(info.get("cost", 0.0))
-            if terminated or truncated:
-                break
+        return run_episode(policy, env, seed, max_steps=steps, record_states=True)
     finally:
         env.close()
-    return {"states": np.asarray(states), "components": np.asarray(components), "return": ret, "cost": cost}
 
 
-def influence_table(model: MPAC, states: np.ndarray, components: np.ndarray) -> str:
-    """The markdown table of ``model.component_influence`` over ``states`` (see the module docstring)."""
+def influence_table(model: MPAC, states: np.ndarray, sums: np.ndarray) -> str:
+    """``model.component_influence`` over ``states`` as a markdown table, beside the episode ``sums``."""
     parts = model.component_influence(states)
     names = model.component_names
-    sums = np.atleast_2d(components).sum(axis=0) if components.size else None
     lines = [
         "| component | phi mean [min, max] | mean ‖grad_a Q‖ | mean Q | episode sum |",
         "|---|---|---|---|---|",
     ]
     for i, name in enumerate(names):
         phi = parts["phi"][:, i]
-        total = f"{sums[i]:.1f}" if sums is not None and len(sums) == len(names) else "-"
+        total = f"{sums[i]:.1f}" if len(sums) == len(names) else "-"
         lines.append(
             f"| {name} | {phi.mean():.3f} [{phi.min():.3f}, {phi.max():.3f}] | "
             f"{parts['grad_norm'][:, i].mean():.4f} | {parts['q'][:, i].mean():.1f} | {total} |"
@@ -130,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{args.algo} {args.model} at {whose} {len(episode['states'])} states on {args.env} "
         f"(episode return {episode['return']:.1f}, cost {episode['cost']:.0f}):\n"
     )
-    print(influence_table(model, episode["states"], episode["components"]))
+    print(influence_table(model, episode["states"], episode["vector_return"]))
     return 0
 
 

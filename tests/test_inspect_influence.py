@@ -40,7 +40,7 @@ def test_table_is_the_models_component_influence_at_its_episode(tmp_path, capsys
         mean, low, high, grad = (float(v) for v in table[name])
         assert mean == round(float(parts["phi"][:, i].mean()), 3) and low <= mean <= high
         assert np.isclose(grad, parts["grad_norm"][:, i].mean(), rtol=1e-3, atol=1e-4)
-    sums = episode["components"].sum(axis=0)
+    sums = episode["vector_return"]
     assert f"| {sums[0]:.1f} |" in out.splitlines()[-2]
 
 

@@ -406,6 +406,7 @@ def run_episode(
     seed: int,
     max_steps: int | None = None,
     obs_normalizer: Any = None,
+    record_states: bool = False,
 ) -> dict[str, Any]:
     """
     One deterministic episode.
@@ -415,15 +416,20 @@ def run_episode(
     :param seed: ``reset(seed=...)``
     :param max_steps: stop after this many steps (None: the env's own limit, 1000 for RWRL)
     :param obs_normalizer: a loaded ``VecNormalize`` whose observation statistics to apply
+    :param record_states: also return ``states``, the observations the model acted on (normalized
+        where ``obs_normalizer`` is given), stacked in one array
     :return: ``return``, ``cost``, ``length``, ``vector_return`` (np.ndarray) and ``perturbation`` (dict)
     """
     obs, info = env.reset(seed=seed)
     total, cost, length = 0.0, 0.0, 0
     vector = None
+    states = []
     perturbation: dict[str, float] = dict(info.get("perturbation", {}))
     while True:
         model_obs = obs if obs_normalizer is None else obs_normalizer.normalize_obs(obs)
         action, _ = model.predict(model_obs, deterministic=True)
+        if record_states:
+            states.append(model_obs)
         obs, reward, terminated, truncated, info = env.step(action)
         total += float(reward)
         cost += float(info.get("cost", 0.0))
@@ -434,13 +440,16 @@ def run_episode(
         length += 1
         if terminated or truncated or (max_steps is not None and length >= max_steps):
             break
-    return {
+    result = {
         "return": total,
         "cost": cost,
         "length": length,
         "vector_return": np.zeros(0) if vector is None else vector,
         "perturbation": perturbation,
     }
+    if record_states:
+        result["states"] = np.asarray(states)
+    return result
 
 
 @dataclass(frozen=True)
