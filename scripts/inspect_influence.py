@@ -13,6 +13,13 @@ i the weight phi_i(s) its policy step uses, the action-gradient norm ||grad_a Q_
 influence I_i(s) = phi_i(s) ||grad_a Q_i(s, a)|| is made of, and the head's value Q_i(s, a) (twin
 minimum), at a = the model's mean action. Printed: one markdown row per component with their means
 over the states (phi also its range) and the component's sum over the episode.
+
+With ``--e-step`` a second table shows how the policy step sees those states: N actions drawn from
+the target policy (as the E-step does), and for each reward head alone, for the composite of Eq. 11
+(what ``e_step="composite"`` ranks) and for the per-component mixture (``e_step="per_component"``,
+MO-MPO) the spread of the values over the actions and how far the E-step's weighted mean action lies
+from the policy's mean (KL bound ``kl_epsilon``): how far that objective would move the policy. At a
+rest where one head pays for not moving, the composite's shift is far below the other heads' own.
 """
 
 from __future__ import annotations
@@ -65,6 +72,64 @@ def influence_table(model: MPAC, states: np.ndarray, sums: np.ndarray) -> str:
     return "\n".join(lines)
 
 
+def e_step_table(model: MPAC, states: np.ndarray, n_actions: int | None = None, seed: int = 0) -> str:
+    """
+    Per reward head, the composite and the per-component mixture at ``states``: the mean spread (std)
+    of the values over ``n_actions`` actions from the target policy (default the model's
+    ``n_action_samples``) and the mean distance of the E-step's weighted mean action from the
+    policy's mean, with the model's ``kl_epsilon``, as a markdown table.
+    """
+    import torch as th
+
+    from sb3_mpac.common.influence import composite_q
+    from sb3_mpac.common.mpo import e_step_weights, mixture_e_step_weights, solve_temperatures
+
+    n = n_actions or model.n_action_samples
+    names = model.component_names
+    m = len(names)
+    gen = th.Generator(device=model.device).manual_seed(seed)
+    with th.no_grad():
+        obs = model.policy.obs_features(model.policy.obs_to_tensor(states)[0])
+        mean, std = model.actor_target(obs)
+        actions = mean + std * th.randn((n, *mean.shape), generator=gen, device=model.device)
+        q = model.critic.heads(obs, model._critic_actions(actions).reshape(n * obs.shape[0], -1))
+        q = model._twin_reduce(q).view(-1, n, obs.shape[0])[:m]  # (m, N, B) reward heads
+    phi = model._component_weights(obs)
+
+    def shift(weights: th.Tensor) -> th.Tensor:  # (B, A): where the E-step moves the mean, per state
+        return (weights.unsqueeze(-1) * actions).sum(dim=0) - mean
+
+    def solve(values: th.Tensor) -> th.Tensor:
+        start = th.ones(values.shape[0], device=values.device)
+        return solve_temperatures(values, (model.kl_epsilon,) * values.shape[0], start)
+
+    etas = solve(q)
+    rows = [(name, q[i], shift(e_step_weights(q[i], etas[i]))) for i, name in enumerate(names)]
+    composite = composite_q(q, phi)
+    composite_weights = e_step_weights(composite, solve(composite[None])[0])
+    rows.append(("composite (Eq. 11)", composite, shift(composite_weights)))
+    rows.append(("per-component mixture", None, shift(mixture_e_step_weights(q, etas, phi))))
+    head_shifts = [row[2] for row in rows[:m]]
+    agree = " | ".join(f"cos with {name}" for name in names)
+    lines = [
+        f"| objective | value spread over {n} actions | mean shift (KL {model.kl_epsilon:g}) | {agree} |",
+        "|---|---|---|" + "---|" * m,
+    ]
+    for name, values, moved in rows:
+        spread = "-" if values is None else f"{float(values.std(dim=0).mean()):.4f}"
+        norm = float(th.linalg.vector_norm(moved, dim=-1).mean())
+        cosines = [th.nn.functional.cosine_similarity(moved, other, dim=-1).mean() for other in head_shifts]
+        cells = " | ".join(f"{float(c):+.2f}" for c in cosines)
+        lines.append(f"| {name} | {spread} | {norm:.4f} | {cells} |")
+    lines.append(
+        f"\n(policy std {float(std.mean()):.3f}; means over {obs.shape[0]} states; cos: the mean cosine"
+        " between"
+        " that objective's shift and each head's own, state by state: +1 it moves the policy where the head"
+        " would, -1 against it)"
+    )
+    return "\n".join(lines)
+
+
 def load_model(algo: str, path: str, device: str) -> MPAC:
     """The model saved at ``path`` by the class behind the Zoo name ``algo``."""
     from sb3_mpac.zoo import algo_class
@@ -87,6 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("-n", "--n-timesteps", type=int, default=1000, help="steps at most (default 1000)")
     parser.add_argument("--seed", type=int, default=1000, help="seed of the reset (default 1000)")
     parser.add_argument("--device", default="cpu", help="PyTorch device (default cpu)")
+    parser.add_argument("--e-step", action="store_true", help="also the E-step table (see above)")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
 
     import gymnasium as gym
@@ -121,6 +187,9 @@ def main(argv: list[str] | None = None) -> int:
         f"(episode return {episode['return']:.1f}, cost {episode['cost']:.0f}):\n"
     )
     print(influence_table(model, episode["states"], episode["vector_return"]))
+    if args.e_step:
+        print()
+        print(e_step_table(model, episode["states"]))
     return 0
 
 

@@ -164,6 +164,27 @@ class MultiObjectiveReplayBuffer(ReplayBuffer):
         self.costs[self.pos] = costs
         super().add(obs, next_obs, action, reward, done, infos)
 
+    def recent_observations(self, batch_size: int, window: int, env: VecNormalize | None = None) -> th.Tensor:
+        """
+        ``batch_size`` observations drawn uniformly from the last ``window`` transitions added (all
+        envs together: ``ceil(window / n_envs)`` rows), normalized like :meth:`sample`'s: the states the
+        policy visits now, where a constraint on it is estimated (``MPAC(constraint_states="recent")``).
+
+        :param batch_size: number of observations
+        :param window: how many of the newest transitions to draw from (>= 1)
+        :param env: the VecNormalize wrapper whose statistics normalize the observations, if any
+        :return: (batch_size, *obs_shape) tensor on the buffer's device
+        """
+        filled = self.buffer_size if self.full else self.pos
+        if filled == 0:
+            raise ValueError("recent_observations: the replay buffer is empty")
+        rows_window = min(max(1, -(-window // self.n_envs)), filled)
+        offsets = np.random.randint(1, rows_window + 1, size=batch_size)  # noqa: NPY002 (SB3 seeds np.random)
+        rows = (self.pos - offsets) % self.buffer_size
+        env_indices = np.random.randint(0, high=self.n_envs, size=batch_size)  # noqa: NPY002
+        obs = self._normalize_obs(self.observations[rows, env_indices], env)
+        return th.as_tensor(np.asarray(obs, dtype=np.float32), device=self.device)
+
     def _get_samples(  # type: ignore[override]
         self, batch_inds: np.ndarray, env: VecNormalize | None = None
     ) -> MultiObjectiveReplayBufferSamples:

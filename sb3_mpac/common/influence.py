@@ -68,19 +68,30 @@ def influence_weights(
     tau: float = 0.1,
     n_iter: int = 1,
     init: th.Tensor | None = None,
+    normalize: bool = False,
 ) -> th.Tensor:
     """
     Weights of Eq. 10 by the inner fixed-point iteration ``phi <- softmax_i(I_i(s; phi) / tau)``
     (see the module docstring for why one step from uniform is the default).
+
+    With ``normalize=True`` the influences of a state are divided by their sum before the softmax,
+    ``phi <- softmax_i((I_i / sum_j I_j) / tau)``, as the influence metric's source does (MacGlashan et
+    al. 2022, "Value Function Decomposition for Iterative Design of Reinforcement Learning Agents"):
+    the weights then depend on how the components' action gradients compare, not on their absolute
+    size (which scales with the reward and 1 / (1 - gamma)); a state where every gradient is zero
+    keeps uniform weights.
 
     :param action_grads: (m, B, A) per-head action gradients at ``a = pi(s)``
     :param tau: softmax temperature (> 0), 0.1 in the paper
     :param n_iter: number of fixed-point steps (>= 1)
     :param init: (m, B) starting weights; uniform ``1/m`` if None. Not checked for normalisation
         (that would synchronise with the device).
+    :param normalize: divide the influences of each state by their sum (see above)
     :return: (m, B) weights, positive and summing to 1 over the heads for every state
     """
     _check_tau(tau)
+    if not isinstance(normalize, bool):
+        raise TypeError(f"normalize must be a bool, got {normalize!r}")
     if isinstance(n_iter, bool) or not isinstance(n_iter, int) or n_iter < 1:
         raise ValueError(f"n_iter must be an integer >= 1, got {n_iter!r}")
     if action_grads.dim() != 3:
@@ -94,7 +105,11 @@ def influence_weights(
             raise ValueError(f"init must have shape (m, B) = {(m, batch_size)}, got {tuple(init.shape)}")
         phi = init
     for _ in range(n_iter):
-        phi = th.softmax(phi * norms_over_tau, dim=0)
+        scores = phi * norms_over_tau
+        if normalize:
+            total = scores.sum(dim=0, keepdim=True)
+            scores = th.where(total > 0, scores / total.clamp_min(th.finfo(scores.dtype).tiny), 0.0) / tau
+        phi = th.softmax(scores, dim=0)
     return phi
 
 

@@ -255,6 +255,30 @@ def e_step_weights(q: th.Tensor, eta: th.Tensor | float) -> th.Tensor:
         return th.softmax(q.detach() / eta, dim=0)
 
 
+def mixture_e_step_weights(q: th.Tensor, eta: th.Tensor, mix: th.Tensor) -> th.Tensor:
+    """
+    E-step weights of several objectives mixed per state, as multi-objective MPO does (MO-MPO,
+    Abdolmaleki et al. 2020): each objective k has its own non-parametric improvement
+    ``q_k(a|s) = softmax_N(Q_k(s, a) / eta_k)`` (its temperature solved for its own KL bound), and the
+    M-step fits ``sum_k mix_k(s) q_k(a|s)``. Unlike one E-step on ``sum_k mix_k Q_k``, an objective with
+    a large spread of values over the sampled actions cannot cancel another's preference: each moves
+    the fit by a KL-bounded step of its own, in proportion to its weight.
+
+    :param q: (P, N, B) values of the N sampled actions per state, for P objectives (higher is better)
+    :param eta: (P,) temperatures (> 0)
+    :param mix: (P, B) weights of the objectives per state (>= 0, summing to 1 over P)
+    :return: (N, B) weights, summing to 1 over the N actions of each state
+    """
+    if q.dim() != 3 or tuple(eta.shape) != (q.shape[0],) or tuple(mix.shape) != (q.shape[0], q.shape[2]):
+        raise ValueError(
+            f"need q (P, N, B), eta (P,) and mix (P, B); got q {tuple(q.shape)}, eta {tuple(eta.shape)} "
+            f"and mix {tuple(mix.shape)}"
+        )
+    with th.no_grad():
+        per_objective = th.softmax(q.detach() / eta[:, None, None], dim=1)
+        return (per_objective * mix.unsqueeze(1)).sum(dim=0)
+
+
 def action_penalty(
     actions: th.Tensor,
     low: th.Tensor | np.ndarray | float,

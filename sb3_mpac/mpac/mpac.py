@@ -29,6 +29,7 @@ from sb3_mpac.common.mpo import (
     inverse_softplus,
     kl_dual_loss,
     kl_penalty,
+    mixture_e_step_weights,
     mstep_nll,
     solve_temperatures,
 )
@@ -65,6 +66,8 @@ def _user_stacklevel() -> int:
 
 SAFETY_MODES = ("crpo", "lagrangian", None)
 WEIGHTINGS = ("influence", "fixed")
+E_STEPS = ("composite", "per_component")
+CONSTRAINT_STATES = ("replay", "recent")
 
 
 class _BlockProgress:
@@ -111,6 +114,9 @@ class UpdateNoise(NamedTuple):
     target_action: th.Tensor
     #: ``N(0, 1)`` of the E-step's N sampled actions, ``(N, B, A)``
     e_step: th.Tensor
+    #: States drawn from the newest transitions where the constraint is estimated
+    #: (``constraint_states="recent"``), ``(B, d)``; ``(0, d)`` when it is estimated on the batch
+    constraint_obs: th.Tensor
 
 
 def check_saved_model(path: Any, expected: str) -> None:
@@ -235,6 +241,28 @@ class MPAC(OffPolicyAlgorithm):
         no clipping)
     :param influence_tau: Softmax temperature tau of the influence weights (Eq. 10)
     :param influence_iters: Fixed-point steps of the influence weights per update
+    :param influence_normalize: Divide each state's influences by their sum before the softmax of Eq. 10,
+        as the influence metric's source does (MacGlashan et al. 2022): the weights then depend on how
+        the components' action gradients compare, not on their absolute size. ``False`` (the paper's
+        Eq. 9-10 as written): the raw influences, whose size scales with the rewards and 1 / (1 - gamma)
+    :param e_step: How the policy step combines the reward components. ``"composite"`` (the paper,
+        Eq. 11 and 14): one E-step on the composite ``sum_i phi_i(s) Q_i``. ``"per_component"``: one
+        E-step per component, each with its own temperature and the KL bound ``kl_epsilon``, and the
+        M-step fits the mixture ``sum_i phi_i(s) q_i(a|s)`` of their improved distributions, as
+        multi-objective MPO does (MO-MPO, Abdolmaleki et al. 2020, "A Distributional View on
+        Multi-Objective Policy Optimization"): each component moves the policy by a bounded step
+        weighted by phi, whatever the scale or curvature of its Q. With CRPO the cost mode's E-step
+        is the cost's own; with the Lagrangian the M-step fits ``(reward mixture + lambda q_cost) /
+        (1 + lambda)``, so lambda is the weight of the cost's improved distribution
+    :param constraint_states: Where the constraint's cost estimate (the CRPO switch, the Lagrangian's
+        violation) is taken. ``"replay"`` (Eq. 14 and the RAMU reference): the mean cost-Q over the
+        update's replay batch and its sampled actions. ``"recent"``: the mean ``Q_c(s, pi(s))`` (Eq. 13's
+        ``Q_C(s, pi(s))``, at the policy's mean action) over ``batch_size`` states drawn from the newest
+        ``constraint_window`` transitions, the states the policy visits now: a replay batch is mostly
+        older states the policy has left, whose costs keep the estimate above the budget long after
+        the policy's own episodes are within it
+    :param constraint_window: How many of the newest transitions ``constraint_states="recent"`` draws
+        from (10 episodes of 1000 steps by default)
     :param safety: ``"crpo"`` (switch the E-step to minimizing cost while the estimate exceeds the
         budget), ``"lagrangian"`` (E-step on ``Q_r - lambda Q_c`` with a learned multiplier) or
         ``None`` (unconstrained; the cost critic is still trained and logged)
@@ -336,6 +364,10 @@ class MPAC(OffPolicyAlgorithm):
         critic_max_grad_norm: float | None = None,
         influence_tau: float = 0.1,
         influence_iters: int = 1,
+        influence_normalize: bool = False,
+        e_step: str = "composite",
+        constraint_states: str = "replay",
+        constraint_window: int = 10_000,
         safety: str | None = "crpo",
         cost_limit: float = 100.0,
         cost_horizon: int = 1000,
@@ -409,6 +441,10 @@ class MPAC(OffPolicyAlgorithm):
         self.critic_max_grad_norm = critic_max_grad_norm
         self.influence_tau = influence_tau
         self.influence_iters = influence_iters
+        self.influence_normalize = influence_normalize
+        self.e_step = e_step
+        self.constraint_states = constraint_states
+        self.constraint_window = constraint_window
         self.safety = safety
         self.cost_limit = cost_limit
         self.cost_horizon = cost_horizon
@@ -465,6 +501,11 @@ class MPAC(OffPolicyAlgorithm):
             positive_int("actor_target_update_interval", self.actor_target_update_interval)
         positive_int("influence_iters", self.influence_iters)
         positive_int("cost_horizon", self.cost_horizon)
+        positive_int("constraint_window", self.constraint_window)
+        if self.constraint_states not in CONSTRAINT_STATES:
+            raise ValueError(
+                f"constraint_states must be one of {CONSTRAINT_STATES}, got {self.constraint_states!r}"
+            )
         for name in ("kl_epsilon", "action_penalty_epsilon", "kl_mean_epsilon", "kl_std_epsilon"):
             positive(name, getattr(self, name))
         for name in ("dual_lr", "influence_tau", "lagrangian_lr"):
@@ -474,7 +515,8 @@ class MPAC(OffPolicyAlgorithm):
         for name in ("max_grad_norm", "critic_max_grad_norm"):
             if getattr(self, name) is not None:
                 positive(name, getattr(self, name))
-        for name in ("shared_target_noise", "clip_critic_actions", "kl_per_dim_total", "normalize_values"):
+        bools = ("shared_target_noise", "clip_critic_actions", "kl_per_dim_total", "normalize_values")
+        for name in (*bools, "influence_normalize"):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
         positive("cost_limit", self.cost_limit, allow_zero=True)
@@ -486,6 +528,8 @@ class MPAC(OffPolicyAlgorithm):
             raise ValueError(f"td_policy must be 'target' or 'online', got {self.td_policy!r}")
         if self.safety not in SAFETY_MODES:
             raise ValueError(f"safety must be one of {SAFETY_MODES}, got {self.safety!r}")
+        if self.e_step not in E_STEPS:
+            raise ValueError(f"e_step must be one of {E_STEPS}, got {self.e_step!r}")
         if self.weighting not in WEIGHTINGS:
             raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {self.weighting!r}")
         if self.fixed_weights is not None and self.weighting != "fixed":
@@ -575,8 +619,10 @@ class MPAC(OffPolicyAlgorithm):
             )
 
         device, action_dim = self.device, int(np.prod(self.action_space.shape))
-        # E-step temperatures (solved in closed form every update, warm-started) as device tensors
-        self.temperature = th.full((), float(self.init_temperature), device=device)
+        # E-step temperatures (solved in closed form every update, warm-started) as device tensors:
+        # one for the composite objective, or (per_component) one per reward head and one for the cost
+        shape = (m + 1,) if self.e_step == "per_component" else ()
+        self.temperature = th.full(shape, float(self.init_temperature), device=device)
         self.temperature_penalty = th.full((), float(self.init_temperature), device=device)
         # M-step KL duals per action dimension, in softplus space
         raw_mean, raw_std = inverse_softplus(self.init_dual_kl_mean), inverse_softplus(self.init_dual_kl_std)
@@ -605,6 +651,16 @@ class MPAC(OffPolicyAlgorithm):
             self._fixed_phi = fixed_weights(weights, m, device=device)
         self.cost_budget = discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
         ranges = self._declared_ranges()
+        # Where the clip or the guard uses a declared range, every stored value is checked against it
+        self._checked_ranges = None
+        uses_ranges = self.clip_td_targets or self.q_bound_tolerance is not None
+        if uses_ranges and any(r is not None for r in ranges):
+            # (float32 storage: a value on a bound may round past it by one float32 step)
+            low = np.array([-np.inf if r is None else r[0] for r in ranges], dtype=np.float64)
+            high = np.array([np.inf if r is None else r[1] for r in ranges], dtype=np.float64)
+            finite = np.nan_to_num(np.stack([low, high]), posinf=0.0, neginf=0.0)
+            slack = 1e-6 * np.maximum(1.0, np.abs(finite))
+            self._checked_ranges = (low, high, low - slack[0], high + slack[1])
         guard_bounds = target_bounds(ranges, self.gamma, self.q_bound_tolerance)
         self._target_bounds = th.tensor(guard_bounds, device=device)
         # The interval the rewards allow, no tolerance (infinite where no range is declared; no clip at
@@ -779,10 +835,17 @@ class MPAC(OffPolicyAlgorithm):
         n = self.n_perturbations if self.robust else 0
         obs_dim, action_dim, device = self.critic.obs_dim, self.actor.action_dim, self.device
         copies = 1 if self.shared_target_noise else max(n, 1)
+        if self.constraint_states == "recent" and self.safety is not None:
+            constraint_obs = self.replay_buffer.recent_observations(  # type: ignore[union-attr]
+                batch, self.constraint_window, env=self._vec_normalize_env
+            ).reshape(batch, -1)
+        else:
+            constraint_obs = th.empty((0, obs_dim), device=device)
         return UpdateNoise(
             perturbation=th.rand((n, batch, obs_dim), device=device),
             target_action=th.randn((self.target_action_samples, copies * batch, action_dim), device=device),
             e_step=th.randn((self.n_action_samples, batch, action_dim), device=device),
+            constraint_obs=constraint_obs,
         )
 
     @staticmethod
@@ -812,7 +875,7 @@ class MPAC(OffPolicyAlgorithm):
         critic_losses, q_means, target_range = self._critic_step(obs, data, next_obs, noise)
         with record_function("mpac/influence"):
             phi = self._component_weights(obs)
-        policy_stats = self._policy_step(obs, phi, noise.e_step)
+        policy_stats = self._policy_step(obs, phi, noise.e_step, noise.constraint_obs)
         if self.target_update_interval == 1:  # (else train() updates the targets between updates)
             with record_function("mpac/ema"):
                 self._polyak_update()
@@ -918,7 +981,8 @@ class MPAC(OffPolicyAlgorithm):
             with th.no_grad():
                 mean = self._critic_actions(self.actor(obs)[0])
             grads = per_head_action_grads(self._reward_heads, obs, mean, m)
-        return influence_weights(grads, self.influence_tau, self.influence_iters)
+        tau, iters = self.influence_tau, self.influence_iters
+        return influence_weights(grads, tau, iters, normalize=self.influence_normalize)
 
     def _reward_heads(self, states: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """Q_i(s, a_i) of the m reward heads (twin minimum), ``(m, B)``, from actions ``(m, B, A)``."""
@@ -953,7 +1017,21 @@ class MPAC(OffPolicyAlgorithm):
         parts = {"phi": phi, "grad_norm": th.linalg.vector_norm(grads, dim=-1), "q": q}
         return {key: value.detach().T.cpu().numpy().copy() for key, value in parts.items()}
 
-    def _policy_step(self, obs: th.Tensor, phi: th.Tensor, e_step_noise: th.Tensor) -> th.Tensor:
+    def _constraint_estimate(self, q_cost: th.Tensor, constraint_obs: th.Tensor) -> th.Tensor:
+        """
+        The cost estimate the constraint compares with the budget: the mean of ``q_cost`` (the replay
+        batch's sampled actions) or, with recent states given, ``Q_c(s, pi(s))`` averaged over them.
+        """
+        if constraint_obs.shape[0] == 0:
+            return q_cost.mean()
+        states = self.policy.obs_features(constraint_obs)
+        mean = self._critic_actions(self.actor(states)[0])
+        critic = self.critic if self.e_step_critic == "online" else self.critic_target
+        return self._twin_reduce(critic.heads(states, mean))[-1].mean()
+
+    def _policy_step(
+        self, obs: th.Tensor, phi: th.Tensor, e_step_noise: th.Tensor, constraint_obs: th.Tensor
+    ) -> th.Tensor:
         """E-step on the composite (or safe) objective and the M-step with KL duals (App. D.4)."""
         batch, n_actions = obs.shape[0], self.n_action_samples
         with th.no_grad(), record_function("mpac/e_step"):
@@ -964,31 +1042,36 @@ class MPAC(OffPolicyAlgorithm):
             q = self._twin_reduce(q).view(-1, n_actions, batch)  # (H, N, B)
             q_reward, q_cost = composite_q(q[:-1], phi), q[-1]  # Eq. 11; (N, B) each
         with th.no_grad(), record_function("mpac/safety"):
-            cost_estimate = q_cost.mean()
-            safety_stat = []
+            cost_estimate = self._constraint_estimate(q_cost, constraint_obs)
+            safety_stat, use_cost, multiplier = [], None, None
             if self.safety == "crpo":
                 use_cost = crpo_use_cost(cost_estimate, self.cost_budget)
-                objective = safe_objective(q_reward, q_cost, use_cost)
                 safety_stat = [use_cost.float()]
             elif self.safety == "lagrangian":
                 multiplier = multiplier_value(self.raw_lagrange_multiplier).detach()
-                objective = lagrangian_objective(q_reward, q_cost, multiplier)
                 safety_stat = [multiplier]
-            else:
-                objective = q_reward
         with th.no_grad(), record_function("mpac/e_step"):
             # The actor works in the normalized box; float bounds take action_penalty's scalar path,
             # which neither builds bound tensors nor reads any value back to the host
             penalty = action_penalty(actions, -1.0, 1.0)
-            # Both E-step temperatures (objective, action penalty) in one solve
-            temperatures = solve_temperatures(
-                th.stack([objective, penalty]),
-                (self.kl_epsilon, self.action_penalty_epsilon),
-                th.stack([self.temperature, self.temperature_penalty]),
-            )
-            self.temperature.copy_(temperatures[0])
-            self.temperature_penalty.copy_(temperatures[1])
-            weights = e_step_weights(objective, self.temperature)
+            if self.e_step == "per_component":
+                weights = self._per_component_weights(q, phi, penalty, use_cost, multiplier)
+            else:
+                if use_cost is not None:
+                    objective = safe_objective(q_reward, q_cost, use_cost)
+                elif multiplier is not None:
+                    objective = lagrangian_objective(q_reward, q_cost, multiplier)
+                else:
+                    objective = q_reward
+                # Both E-step temperatures (objective, action penalty) in one solve
+                temperatures = solve_temperatures(
+                    th.stack([objective, penalty]),
+                    (self.kl_epsilon, self.action_penalty_epsilon),
+                    th.stack([self.temperature, self.temperature_penalty]),
+                )
+                self.temperature.copy_(temperatures[0])
+                self.temperature_penalty.copy_(temperatures[1])
+                weights = e_step_weights(objective, self.temperature)
             weights_penalty = e_step_weights(penalty, self.temperature_penalty)
 
         with record_function("mpac/m_step"):
@@ -1015,7 +1098,7 @@ class MPAC(OffPolicyAlgorithm):
                 self.lagrange_optimizer.step()
         scalars = [
             actor_loss.detach(),
-            self.temperature,
+            self.temperature.mean(),
             self.temperature_penalty,
             dual_value(self.raw_dual_kl_mean).detach().mean(),
             dual_value(self.raw_dual_kl_std).detach().mean(),
@@ -1026,6 +1109,42 @@ class MPAC(OffPolicyAlgorithm):
             *safety_stat,
         ]
         return th.stack(scalars)
+
+    def _per_component_weights(
+        self,
+        q: th.Tensor,
+        phi: th.Tensor,
+        penalty: th.Tensor,
+        use_cost: th.Tensor | None,
+        multiplier: th.Tensor | None,
+    ) -> th.Tensor:
+        """
+        E-step weights of ``e_step="per_component"`` (MO-MPO), ``(N, B)``: one KL-bounded E-step per
+        reward head and one for the cost (``-Q_c``), each with its own temperature, all temperatures
+        (and the action penalty's) in one solve; the reward heads' distributions mixed by ``phi(s)``.
+
+        :param q: (H, N, B) twin-reduced values of the N sampled actions, cost head last
+        :param phi: (m, B) component weights
+        :param penalty: (N, B) action-penalty objective
+        :param use_cost: CRPO's switch, or None
+        :param multiplier: the Lagrange multiplier, or None
+        """
+        objectives = th.cat([q[:-1], -q[-1:]], dim=0)  # (m + 1, N, B): rewards up, cost down
+        n_obj = objectives.shape[0]
+        temperatures = solve_temperatures(
+            th.cat([objectives, penalty.unsqueeze(0)]),
+            (self.kl_epsilon,) * n_obj + (self.action_penalty_epsilon,),
+            th.cat([self.temperature, self.temperature_penalty.view(1)]),
+        )
+        self.temperature.copy_(temperatures[:n_obj])
+        self.temperature_penalty.copy_(temperatures[n_obj])
+        reward_weights = mixture_e_step_weights(objectives[:-1], temperatures[: n_obj - 1], phi)
+        cost_weights = e_step_weights(objectives[-1], temperatures[n_obj - 1])
+        if use_cost is not None:
+            return th.where(use_cost, cost_weights, reward_weights)
+        if multiplier is not None:
+            return (reward_weights + multiplier * cost_weights) / (1.0 + multiplier)
+        return reward_weights
 
     def learn(
         self: SelfMPAC,
@@ -1070,11 +1189,78 @@ class MPAC(OffPolicyAlgorithm):
             self.ep_cost_buffer = deque(maxlen=self._stats_window_size)
         if self._ep_cost_running is None or reset_num_timesteps or len(self._ep_cost_running) != self.n_envs:
             self._ep_cost_running = np.zeros(self.n_envs)
+        vec_normalize = self._vec_normalize_env
+        normalizes_reward = vec_normalize is not None and vec_normalize.norm_reward
+        if normalizes_reward and "norm_reward" not in self._warned_missing:
+            self._warned_missing.add("norm_reward")
+            warnings.warn(
+                f"{type(self).__name__}: VecNormalize(norm_reward=True) has no effect on training: the "
+                "critics learn from the raw rewards, vector rewards and costs stored in the replay buffer "
+                "(the units of the declared ranges, the TD-target clip and the divergence guard); "
+                "normalize_values=True (the default) scales each critic head by its own return statistics "
+                "instead. Pass norm_reward=False (RL Zoo: normalize: "
+                '"dict(norm_obs=True, norm_reward=False)") to silence this',
+                stacklevel=_user_stacklevel(),
+            )
         return result
 
     def _store_transition(self, replay_buffer: Any, *args: Any, **kwargs: Any) -> None:
         super()._store_transition(replay_buffer, *args, **kwargs)
         self._warn_missing_info(replay_buffer)
+        self._check_declared_ranges(replay_buffer)
+
+    def _range_owner(self, attr: str) -> str:
+        """Which env or wrapper in env 0's chain declares ``attr`` (its class name), as far as visible."""
+        venv = self.env
+        while venv is not None and hasattr(venv, "venv"):  # VecEnv wrappers (VecNormalize, ...)
+            venv = venv.venv
+        env = getattr(venv, "envs", [None])[0]
+        while env is not None:
+            if attr in vars(type(env)) or attr in vars(env):
+                return type(env).__name__
+            env = getattr(env, "env", None)
+        return "the env"
+
+    def _check_declared_ranges(self, buffer: Any) -> None:
+        """
+        The rewards, vector rewards and costs just stored against the per-step ranges the env declares,
+        where the TD-target clip or the divergence guard uses them: a value outside is a declared range
+        that does not hold (e.g. a wrapper that rescales or negates the reward without declaring its
+        own), and the targets would be clipped to the wrong interval. Raises before any update uses it.
+        """
+        ranges = getattr(self, "_checked_ranges", None)
+        if ranges is None or not isinstance(buffer, MultiObjectiveReplayBuffer):
+            return
+        low, high, low_checked, high_checked = ranges
+        row = (buffer.pos - 1) % buffer.buffer_size
+        values = np.concatenate([buffer.vector_rewards[row], buffer.costs[row][:, None]], axis=1)  # (E, H)
+        outside = (values < low_checked) | (values > high_checked)
+        if not outside.any():
+            return
+        env_index, head = (int(i) for i in np.argwhere(outside)[0])
+        assert self.component_names is not None
+        names = [*self.component_names, "cost"]
+        attr = self._bound_sources[names[head]]
+        if head == len(names) - 1:
+            what = "info['cost']"
+        elif attr == "reward_range":
+            what = "reward"
+        else:
+            what = f"component {head} ({names[head]!r}) of info['vector_reward']"
+        hint = {
+            "reward_range": "reward_range = (low, high)",
+            "vector_reward_range": "vector_reward_range = [(low, high), ...] (one pair per component)",
+            "cost_range": "cost_range = (low, high)",
+        }[attr]
+        raise ValueError(
+            f"The {what} of env index {env_index} is {values[env_index, head]:.6g}, outside "
+            f"[{low[head]:.6g}, {high[head]:.6g}], the per-step range declared by {attr} of "
+            f"{self._range_owner(attr)}. {type(self).__name__} clips the {names[head]!r} head's TD targets "
+            f"to the interval this range allows (clip_td_targets) and checks them against it "
+            f"(q_bound_tolerance), so it would train on wrong targets. If a wrapper changes it, declare the "
+            f"wrapper's own range (a class attribute: {hint}), or pass clip_td_targets=False and "
+            "q_bound_tolerance=None to use no declared range. Stopped before any update used it."
+        )
 
     def _warn_missing_info(self, buffer: Any) -> None:
         """Once each: the env lacks an ``info`` entry that this configuration reads."""
@@ -1140,6 +1326,7 @@ class MPAC(OffPolicyAlgorithm):
             "_target_bounds",
             "_bound_sources",
             "_clip_bounds",
+            "_checked_ranges",
             "_kl_bounds",
             "_value_scale_pos",
             "_captured_update",

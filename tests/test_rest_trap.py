@@ -1,0 +1,98 @@
+"""
+The rest trap of the composite E-step, in isolation, and the options that address it.
+
+At the cartpole's rest (pole hanging, cart centred) the ``smooth_centered`` component pays most for
+not moving (its value falls with any push: concave around the mean action) while the upright
+components gain only a little from a push in the direction that starts a swing. One E-step on the
+composite ``sum_i phi_i Q_i`` ranks the sampled actions by the sum, whose maximum is then almost at the
+current mean: the concave component vetoes the others. MO-MPO's per-component E-steps
+(``e_step="per_component"``) give each component its own KL-bounded improvement and mix them, so
+the two improving components move the policy whatever the curvature of the third.
+"""
+
+import torch as th
+
+from sb3_mpac import MPO
+from sb3_mpac.common.influence import composite_q, influence_weights
+from sb3_mpac.common.mpo import e_step_weights, mixture_e_step_weights, solve_temperatures
+
+
+def _rest_heads(n: int = 4096, seed: int = 0) -> tuple[th.Tensor, th.Tensor]:
+    """N actions around the mean 0 (std 0.3, as the policy's), and three heads' values of them."""
+    gen = th.Generator().manual_seed(seed)
+    actions = 0.3 * th.randn(n, 1, generator=gen, dtype=th.float64)  # (N, B=1)
+    upright = 0.05 * actions  # a small gain for pushing one way
+    task = 0.05 * actions
+    still = -10.0 * actions**2  # the largest value at the mean, falling with any push
+    return actions, th.stack([upright, still, task])  # (3, N, 1)
+
+
+def _weighted_mean(actions: th.Tensor, weights: th.Tensor) -> float:
+    return float((weights * actions).sum(dim=0).item())
+
+
+def test_composite_e_step_stays_at_the_rest_per_component_moves():
+    actions, q = _rest_heads()
+    phi = th.full((3, 1), 1.0 / 3.0, dtype=th.float64)
+    eps = 0.1
+    composite = composite_q(q, phi)  # (N, 1)
+    eta = solve_temperatures(composite.unsqueeze(0), (eps,), th.ones(1, dtype=th.float64))
+    shift_composite = _weighted_mean(actions, e_step_weights(composite, eta[0]))
+    etas = solve_temperatures(q, (eps,) * 3, th.ones(3, dtype=th.float64))
+    shift_per_component = _weighted_mean(actions, mixture_e_step_weights(q, etas, phi))
+    # The composite's optimum is at 0.1 / (2 * 10) = 0.005: the E-step goes there and no further
+    assert abs(shift_composite) < 0.01
+    # Each improving head moves its distribution by a full KL step (about 0.13 for std 0.3, KL 0.1);
+    # the mixture keeps two thirds of that
+    assert shift_per_component > 0.06
+    assert shift_per_component > 10 * abs(shift_composite)
+
+
+def test_mixture_weights_are_distributions_and_one_objective_is_the_plain_e_step():
+    _, q = _rest_heads(n=64)
+    q = q.expand(3, 64, 5).clone() + th.randn(3, 64, 5, dtype=th.float64)
+    mix = th.softmax(th.randn(3, 5, dtype=th.float64), dim=0)
+    eta = th.tensor([0.5, 1.0, 2.0], dtype=th.float64)
+    weights = mixture_e_step_weights(q, eta, mix)
+    assert weights.shape == (64, 5)
+    assert th.allclose(weights.sum(dim=0), th.ones(5, dtype=th.float64))
+    assert bool((weights >= 0).all())
+    single = mixture_e_step_weights(q[:1], eta[:1], th.ones(1, 5, dtype=th.float64))
+    assert th.allclose(single, e_step_weights(q[0], eta[0]))
+
+
+def test_normalized_influence_is_scale_free_and_favours_the_steeper_head():
+    grads = th.tensor([[[0.024]], [[0.0027]], [[0.025]]])  # the rest state's gradient norms, measured
+    raw = influence_weights(grads, tau=0.1)
+    normalized = influence_weights(grads, tau=0.1, normalize=True)
+    assert float((raw - 1.0 / 3.0).abs().max()) < 0.02  # so small: near uniform (0.34, 0.32, 0.34 measured)
+    assert float(normalized[1, 0]) < 0.05  # the flat head gets almost nothing
+    assert th.allclose(influence_weights(100.0 * grads, tau=0.1, normalize=True), normalized)
+    zero = influence_weights(th.zeros(3, 2, 1), tau=0.1, normalize=True)
+    assert th.allclose(zero, th.full((3, 2), 1.0 / 3.0))
+
+
+def _short_mpo(e_step: str) -> MPO:
+    model = MPO(
+        "MlpPolicy",
+        "SafePointMass-v0",
+        learning_starts=100,
+        train_freq=50,
+        gradient_steps=10,
+        batch_size=32,
+        n_action_samples=8,
+        policy_kwargs={"net_arch": [16, 16]},
+        e_step=e_step,
+        seed=3,
+        device="cpu",
+    )
+    model.learn(300)
+    return model
+
+
+def test_per_component_with_one_component_is_mpo():
+    """With the scalar reward as the only component MO-MPO's E-step is MPO's: the same updates."""
+    a, b = _short_mpo("composite"), _short_mpo("per_component")
+    for p, q in zip(a.actor.parameters(), b.actor.parameters(), strict=True):
+        assert th.allclose(p, q, atol=1e-5)
+    assert th.allclose(a.temperature, b.temperature[0], rtol=1e-4)
