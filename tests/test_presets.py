@@ -90,3 +90,15 @@ def test_rwrl_same_seed_same_result():
 def test_errors_name_the_preset(cls):
     with pytest.raises(ValueError, match=f"{cls.__name__} supports only Box .continuous. action spaces"):
         cls("MlpPolicy", gym.make("CartPole-v1"))
+
+
+def test_each_class_logs_tensorboard_under_its_own_name(tmp_path):
+    pytest.importorskip("tensorboard")
+    for cls in (MPO, CRPO, MPAC):
+        model = cls(
+            "MlpPolicy", "SafePointMass-v0", learning_starts=20, train_freq=20, gradient_steps=1,
+            batch_size=8, n_action_samples=4, policy_kwargs={"net_arch": [8]}, tensorboard_log=str(tmp_path),
+            seed=0,
+        )
+        model.learn(40)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["CRPO_1", "MPAC_1", "MPO_1"]

@@ -96,3 +96,16 @@ def test_per_component_with_one_component_is_mpo():
     for p, q in zip(a.actor.parameters(), b.actor.parameters(), strict=True):
         assert th.allclose(p, q, atol=1e-5)
     assert th.allclose(a.temperature, b.temperature[0], rtol=1e-4)
+
+
+def test_the_cartpole_decomposition_prefers_the_rest_to_exploring_around_it():
+    """scripts/rest_landscape.py: the env's own returns, no learning. Noise around the rest lowers the
+    equally weighted composite and raises the task reward: the trap is in the objective."""
+    from script_loader import load_script
+
+    rows = load_script("rest_landscape").landscape("CartpoleSwingup-RWRL", [0.0, 0.5], 2, 300, 0.99, 1000)
+    rest, noisy = rows
+    task = rest["names"].index("task")
+    assert rest["composite"] > noisy["composite"] + 0.5
+    assert noisy["components"][task] > rest["components"][task]
+    assert rest["cost"] == 0
