@@ -102,3 +102,22 @@ def test_optimize_memory_usage_next_obs():
     data = buffer.sample(64)
     assert th.allclose(data.next_observations, data.observations + 1)
     assert th.allclose(data.vector_rewards[:, 0], data.observations[:, 0])
+
+
+def test_non_finite_observation_is_refused_with_the_env_index():
+
+    buffer = MultiObjectiveReplayBuffer(
+        10, spaces.Box(-np.inf, np.inf, (3,)), spaces.Box(-1, 1, (1,)), n_envs=2, reward_dim=1
+    )
+    obs = np.zeros((2, 3), dtype=np.float32)
+    bad = obs.copy()
+    bad[1, 2] = np.nan
+    infos = [{"cost": 0.0}, {"cost": 0.0}]
+    args = (np.zeros((2, 1)), np.zeros(2), np.zeros(2), infos)
+    with pytest.raises(ValueError, match=r"Non-finite next observation from env index 1: entries \[2\]"):
+        buffer.add(obs, bad, *args)
+    with pytest.raises(ValueError, match=r"Non-finite observation from env index 1"):
+        buffer.add(bad, obs, *args)
+    assert buffer.pos == 0  # nothing stored
+    buffer.add(obs, obs, *args)
+    assert buffer.pos == 1

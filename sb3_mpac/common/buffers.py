@@ -35,6 +35,28 @@ def _check_finite(value: np.ndarray, what: str, env_index: int) -> None:
         )
 
 
+def _check_finite_observation(value: Any, what: str, n_envs: int) -> None:
+    """A float observation batch ``(n_envs, ...)`` (dict observations: each key) must be finite."""
+    if isinstance(value, dict):
+        for key, part in value.items():
+            _check_finite_observation(part, f"{what} [{key!r}]", n_envs)
+        return
+    array = np.asarray(value)
+    if not np.issubdtype(array.dtype, np.floating):
+        return
+    rows = array.reshape(n_envs, -1)
+    finite = np.isfinite(rows)
+    if not finite.all():
+        env_index = int(np.argmin(finite.all(axis=1)))
+        bad = np.flatnonzero(~finite[env_index])
+        raise ValueError(
+            f"Non-finite {what} from env index {env_index}: entries {bad[:10].tolist()} of its "
+            f"{rows.shape[1]} are {rows[env_index, bad[:10]].tolist()!r}. Observations must be finite real "
+            "numbers (no NaN or inf) before they are stored and trained on; check the env or the wrapper "
+            "that computes them."
+        )
+
+
 class MultiObjectiveReplayBuffer(ReplayBuffer):
     """
     Replay buffer for constrained multi-objective transitions (s, a, r, r_vec, c, s').
@@ -155,6 +177,8 @@ class MultiObjectiveReplayBuffer(ReplayBuffer):
         done: np.ndarray,
         infos: list[dict[str, Any]],
     ) -> None:
+        for what, value in (("observation", obs), ("next observation", next_obs)):
+            _check_finite_observation(value, what, self.n_envs)
         reward = np.asarray(reward, dtype=np.float64).reshape(self.n_envs)
         for env_index in range(self.n_envs):
             _check_finite(reward[env_index : env_index + 1], "reward", env_index)
