@@ -32,7 +32,7 @@ from typing import Any
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 #: the ``--algo`` values this package adds to the Zoo, in the paper's Table 1 order
-ZOO_ALGO_NAMES: tuple[str, ...] = ("mpo", "crpo", "dr", "vdsafe", "ramu", "mpac")
+ZOO_ALGO_NAMES: tuple[str, ...] = ("mpo", "crpo", "dr", "vdsafe", "ramu", "mpac", "mpac_paper")
 
 #: Zoo name -> name of the class exported by ``sb3_mpac``
 _CLASS_NAMES: dict[str, str] = {
@@ -42,7 +42,11 @@ _CLASS_NAMES: dict[str, str] = {
     "vdsafe": "VDSafe",
     "ramu": "RAMU",
     "dr": "MPO",
+    "mpac_paper": "MPACPaper",
 }
+
+#: Zoo names that read another name's YAML file (the class alone makes the difference)
+_SHARED_HYPERPARAMS: dict[str, str] = {"mpac_paper": "mpac"}
 
 #: folder of the YAML files (repository root / zoo_hyperparams)
 HYPERPARAMS_DIR = Path(__file__).resolve().parent.parent / "zoo_hyperparams"
@@ -79,11 +83,11 @@ def hyperparams_file(algo: str) -> Path:
     The YAML hyperparameter file of one of this package's algos.
 
     :param algo: one of :data:`ZOO_ALGO_NAMES`
-    :return: ``zoo_hyperparams/<algo>.yml``
+    :return: ``zoo_hyperparams/<algo>.yml`` (``mpac_paper`` reads ``mpac.yml``: its class pins the rest)
     """
     if algo not in _CLASS_NAMES:
         raise ValueError(f"Unknown algo {algo!r}; valid sb3_mpac algos: {', '.join(ZOO_ALGO_NAMES)}")
-    path = HYPERPARAMS_DIR / f"{algo}.yml"
+    path = HYPERPARAMS_DIR / f"{_SHARED_HYPERPARAMS.get(algo, algo)}.yml"
     if not path.is_file():
         raise FileNotFoundError(
             f"Hyperparameter file {path} not found (is sb3_mpac installed from a checkout?)"

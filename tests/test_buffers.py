@@ -105,7 +105,6 @@ def test_optimize_memory_usage_next_obs():
 
 
 def test_non_finite_observation_is_refused_with_the_env_index():
-
     buffer = MultiObjectiveReplayBuffer(
         10, spaces.Box(-np.inf, np.inf, (3,)), spaces.Box(-1, 1, (1,)), n_envs=2, reward_dim=1
     )

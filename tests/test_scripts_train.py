@@ -28,6 +28,10 @@ TINY = [
 # what makes each method itself (zoo_hyperparams/<algo>.yml and the presets)
 EXPECTED = {
     "mpac": dict(robust=True, safety="crpo", weighting="influence", use_vector_reward=True),
+    "mpac_paper": dict(
+        robust=True, safety="crpo", weighting="influence", use_vector_reward=True, e_step="composite",
+        influence_normalize=False, constraint_states="replay",
+    ),
     "mpo": dict(robust=False, safety=None, use_vector_reward=False),
     "crpo": dict(robust=False, safety="crpo", use_vector_reward=False),
     "vdsafe": dict(robust=False, safety="crpo", weighting="fixed", use_vector_reward=True),
@@ -58,7 +62,8 @@ def test_train_each_algo_saves_a_zip_of_the_right_class(trained, algo):
     for path in (run / f"{ENV}.zip", run / "0.monitor.csv", run / ENV / "config.yml", run / ENV / "args.yml"):
         assert path.is_file(), path
     cls = algo_class(algo)
-    assert cls is getattr(sb3_mpac, {"dr": "MPO", "vdsafe": "VDSafe"}.get(algo, algo.upper()))
+    class_names = {"dr": "MPO", "vdsafe": "VDSafe", "mpac_paper": "MPACPaper"}
+    assert cls is getattr(sb3_mpac, class_names.get(algo, algo.upper()))
     model = cls.load(run / f"{ENV}.zip", device="cpu")
     assert type(model) is cls
     for name, value in EXPECTED[algo].items():

@@ -63,6 +63,7 @@ DISPLAY_NAMES: dict[str, str] = {
     "vdsafe": "VD-Safe",
     "ramu": "RAMU",
     "mpac": "MPAC",
+    "mpac_paper": "MPAC (paper)",
     "mpac_fixed": "MPAC (fixed weights)",
     # the other ablations of protocols/*.yml (scripts/reproduce.py)
     "mpac_nonrobust": "MPAC (non-robust)",
@@ -76,6 +77,7 @@ PAPER_TABLE1: dict[str, tuple[float, float, float]] = {
     "vdsafe": (71.3, 0.96, 0.18),
     "ramu": (26.7, 1.10, 0.64),
     "mpac": (62.3, 1.16, 0.23),
+    "mpac_paper": (62.3, 1.16, 0.23),  # the same paper row: mpac_paper is the paper's configuration
 }
 FIGURES: dict[str, str] = {
     "fig1": "fig1_iqm.png",

@@ -2,6 +2,6 @@
 
 from sb3_mpac.mpac.mpac import MPAC
 from sb3_mpac.mpac.policies import MlpPolicy, MPACPolicy
-from sb3_mpac.mpac.presets import CRPO, MPO, RAMU, VDSafe
+from sb3_mpac.mpac.presets import CRPO, MPO, RAMU, MPACPaper, VDSafe
 
-__all__ = ["CRPO", "MPAC", "MPO", "RAMU", "MPACPolicy", "MlpPolicy", "VDSafe"]
+__all__ = ["CRPO", "MPAC", "MPO", "RAMU", "MPACPaper", "MPACPolicy", "MlpPolicy", "VDSafe"]

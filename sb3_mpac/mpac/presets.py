@@ -9,6 +9,9 @@ overridden by keyword.
 - :class:`VDSafe`: vector reward with fixed (equal by default) weights, CRPO, no perturbations.
 - :class:`RAMU`: scalar reward, Wang_0.75 over perturbed next states for reward and cost, CRPO, as
   its reference implementation (Queeney & Benosman 2023, github.com/jqueeney/robust-safe-rl).
+- :class:`MPACPaper`: MPAC exactly as the paper specifies its policy step and constraint (one E-step on
+  the composite of Eq. 11, the raw influences of Eq. 9-10, the constraint estimated on the replay batch
+  as Eq. 14 writes it), whatever :class:`~sb3_mpac.mpac.mpac.MPAC`'s defaults are.
 - Domain Randomization is MPO trained on envs whose parameter is drawn uniformly at every reset::
 
       from sb3_mpac import MPO
@@ -158,5 +161,49 @@ class RAMU(MPAC):
             reward_risks=reward_risks,
             cost_risk=cost_risk,
             safety=safety,
+            **kwargs,
+        )
+
+
+#: The options in which the paper's MPAC may differ from :class:`MPAC`'s defaults (``MPACPaper`` pins them)
+PAPER_OPTIONS: dict[str, Any] = {
+    "e_step": "composite",
+    "influence_normalize": False,
+    "constraint_states": "replay",
+}
+
+
+class MPACPaper(MPAC):
+    """
+    MPAC as the paper writes it: ``e_step="composite"`` (one E-step on Eq. 11's composite, Eq. 14),
+    ``influence_normalize=False`` (the raw influences of Eq. 9-10) and ``constraint_states="replay"``
+    (the constraint's cost estimate over the replay batch, Eq. 14). Every other default is
+    :class:`MPAC`'s (the paper's Table 2 and App. D.4). The Zoo name is ``mpac_paper``.
+
+    :param policy: The policy model to use (``"MlpPolicy"``)
+    :param env: The environment to learn from
+    :param e_step: Default ``"composite"``
+    :param influence_normalize: Default False
+    :param constraint_states: Default ``"replay"``
+    :param kwargs: Any other :class:`MPAC` argument
+    """
+
+    def __init__(
+        self,
+        policy: Any,
+        env: Any,
+        *args: Any,
+        e_step: str = PAPER_OPTIONS["e_step"],
+        influence_normalize: bool = PAPER_OPTIONS["influence_normalize"],
+        constraint_states: str = PAPER_OPTIONS["constraint_states"],
+        **kwargs: Any,
+    ):
+        super().__init__(
+            policy,
+            env,
+            *args,
+            e_step=e_step,
+            influence_normalize=influence_normalize,
+            constraint_states=constraint_states,
             **kwargs,
         )
