@@ -103,7 +103,7 @@ def test_protocol_errors_name_the_key_the_value_and_what_is_valid(tmp_path):
     assert "tasks: unknown env id 'Walker'; the paper's tasks are CartpoleSwingup-RWRL" in message
 
     message = problems({**TINY, "methods": ["mpo", "sac"]}, tmp_path)
-    assert "methods: unknown algo 'sac'; valid: mpo, crpo, dr, vdsafe, ramu, mpac" in message
+    assert "methods: unknown algo 'sac'; valid: mpo, crpo, dr, vdsafe, ramu, mpac, mpac_paper" in message
     message = problems({k: v for k, v in TINY.items() if k != "n_timesteps"}, tmp_path)
     assert "n_timesteps: missing (required keys: tasks, methods, seeds, n_timesteps)" in message
 
@@ -127,7 +127,7 @@ def test_protocol_errors_name_the_key_the_value_and_what_is_valid(tmp_path):
     message = problems({**TINY, "variants": variants}, tmp_path)
     assert "variants.mpo: the name 'mpo' is taken by a method" in message
     assert "variants.Bad-Name: a variant's name must be lower case letters, digits and _" in message
-    assert "variants.abl.algo: must be one of mpo, crpo, dr, vdsafe, ramu, mpac, got 'mpacc'" in message
+    assert "variants.abl.algo: must be one of mpo, crpo, dr, vdsafe, ramu, mpac, mpac_paper, got 'mpacc'" in message
     assert (
         "variants.abl2.hyperparam: unknown key; valid keys of a variant: algo, hyperparams, seeds" in message
     )
@@ -448,7 +448,8 @@ def test_ray_backend_runs_the_jobs_on_a_local_ray_instance(tmp_path):
 
 
 # --------------------------------------------------------------------------- committed results
-# the README's CPU table (learning rate 1e-3) and the same table at the paper's learning rate 3e-4
+# the CPU table (learning rate 1e-3; the README's headline table) and the same table at the paper's
+# learning rate 3e-4, both in docs/results.md
 TABLES = (ROOT / "results" / "cpu_cartpole_lr1e3", ROOT / "results" / "cpu_cartpole")
 
 
@@ -473,7 +474,7 @@ def test_the_table_runs_are_among_the_committed_results():
 
 
 @pytest.mark.parametrize("results", TABLES, ids=lambda path: path.name)
-def test_the_readme_tables_have_every_job_of_their_protocol(results):
+def test_the_results_page_tables_have_every_job_of_their_protocol(results):
     jobs = {job.key for job in load_protocol(results / "protocol.yml").jobs()}
     assert {p.stem for p in (results / "episodes").glob("*.csv")} == jobs
     assert all((results / "episodes" / f"{key}.settings.json").is_file() for key in jobs)
@@ -546,10 +547,10 @@ def test_committed_training_diagnostics_are_of_committed_jobs_and_consistent(res
         assert (results / "training_diagnostics.png").is_file()
 
 
-def test_readme_cost_mode_and_weight_numbers_are_those_of_the_committed_diagnostics():
+def test_results_page_cost_mode_and_weight_numbers_are_those_of_the_committed_diagnostics():
     import pandas as pd
 
-    readme = " ".join((ROOT / "README.md").read_text().split())
+    page = " ".join((ROOT / "docs" / "results.md").read_text().split())
     diagnostics = pd.read_csv(ROOT / "results" / "cpu_cartpole_lr1e3" / "training_diagnostics.csv")
     cost_mode = diagnostics[diagnostics.key == "train/cost_mode_fraction"]
     family = cost_mode[cost_mode.label.str.startswith("mpac")]
@@ -559,29 +560,38 @@ def test_readme_cost_mode_and_weight_numbers_are_those_of_the_committed_diagnost
     late, last = mpac[mpac.timesteps >= 72_000].value.max(), mpac[mpac.timesteps > 90_000].value.max()
     assert (
         f"at most {100 * late:.1f}% of a logged block's updates (at most {100 * last:.1f}% in the last"
-        in readme
+        in page
     )
     assert (
         f"at least {100 * family[family.timesteps.between(20_000, 32_000)].value.min():.1f}% from 20k to 32k"
-        in readme
+        in page
     )
     end14 = family[seed14 & (family.timesteps > 90_000)].value
     shares = f"{100 * end14.min():.0f}-{100 * end14.max():.0f}%"
-    assert f"was still in it in {shares} of the updates of its last" in readme
+    assert f"was still in it in {shares} of the updates of its last" in page
     ends = cost_mode[cost_mode.timesteps > 90_000].groupby("label").value
     lo, hi = ends.min() * 100, ends.max() * 100
-    assert f"CRPO ({lo['crpo']:.0f}-{hi['crpo']:.0f}% in its last 10k steps) and RAMU (" in readme
-    assert f"and RAMU ({lo['ramu']:.0f}-{hi['ramu']:.0f}%) kept switching" in readme
+    assert f"CRPO ({lo['crpo']:.0f}-{hi['crpo']:.0f}% in its last 10k steps) and RAMU (" in page
+    assert f"and RAMU ({lo['ramu']:.0f}-{hi['ramu']:.0f}%) kept switching" in page
     phi = diagnostics[diagnostics.label.str.startswith("mpac") & diagnostics.key.str.startswith("train/phi_")]
-    assert f"(`train/phi_*` between {phi.value.min():.2f} and {phi.value.max():.2f} all through" in readme
+    assert f"(`train/phi_*` between {phi.value.min():.2f} and {phi.value.max():.2f} all through" in page
 
 
-def test_readme_shows_the_committed_tables_beside_the_papers():
-    readme = (ROOT / "README.md").read_text()
+def test_results_page_shows_the_committed_tables_beside_the_papers():
+    page = (ROOT / "docs" / "results.md").read_text()
     tables = [(results / "report" / "paper_comparison.md").read_text() for results in TABLES]
-    assert all(table in readme for table in tables)
+    assert all(table in page for table in tables)
     # the main table (1e-3) comes first
-    assert readme.index(tables[0]) < readme.index(tables[1])
+    assert page.index(tables[0]) < page.index(tables[1])
     # ... and the selection's nominal returns per seed, from its committed report
     selection = (ROOT / "results" / "cpu_cartpole_selection" / "report" / "paper_comparison.md").read_text()
-    assert selection[selection.index("| At the nominal") :].rstrip("\n") in readme
+    assert selection[selection.index("| At the nominal") :].rstrip("\n") in page
+
+
+def test_readme_shows_the_headline_table():
+    """The README's results summary shows Table 1 of the main CPU table as the report wrote it."""
+    readme = (ROOT / "README.md").read_text()
+    comparison = (TABLES[0] / "report" / "paper_comparison.md").read_text()
+    table1 = comparison[: comparison.index("\n\n") + 1]
+    assert table1.startswith("| Algorithm |") and "| MPAC |" in table1
+    assert table1 in readme
