@@ -127,7 +127,8 @@ def test_protocol_errors_name_the_key_the_value_and_what_is_valid(tmp_path):
     message = problems({**TINY, "variants": variants}, tmp_path)
     assert "variants.mpo: the name 'mpo' is taken by a method" in message
     assert "variants.Bad-Name: a variant's name must be lower case letters, digits and _" in message
-    assert "variants.abl.algo: must be one of mpo, crpo, dr, vdsafe, ramu, mpac, mpac_paper, got 'mpacc'" in message
+    valid = "mpo, crpo, dr, vdsafe, ramu, mpac, mpac_paper"
+    assert f"variants.abl.algo: must be one of {valid}, got 'mpacc'" in message
     assert (
         "variants.abl2.hyperparam: unknown key; valid keys of a variant: algo, hyperparams, seeds" in message
     )
