@@ -119,3 +119,19 @@ def test_vecnormalize_reward_normalization_is_named_as_unused():
     assert model._n_updates > 0
     stored = model.replay_buffer.vector_rewards[: model.replay_buffer.pos, 0, 0]
     assert stored.min() >= 0 and stored.max() <= 1  # raw, not normalized
+
+
+def test_the_issues_cartpole_wrapper_reward_minus_cost():
+    """The reported case: MPO on the cartpole with reward = -info['cost'] and no declared range."""
+
+    class NegCost(gym.Wrapper):
+        def step(self, action):
+            obs, _, terminated, truncated, info = self.env.step(action)
+            return obs, -float(info["cost"]), terminated, truncated, info
+
+    settings = {**TINY, "learning_starts": 3000}
+    model = MPO("MlpPolicy", NegCost(gym.make("CartpoleSwingup-RWRL")), **settings)
+    pattern = r"reward of env index 0 is -1, outside \[0, 1\].*reward_range of RWRLEnv"
+    with pytest.raises(ValueError, match=pattern):
+        model.learn(3000)
+    assert model._n_updates == 0
