@@ -57,3 +57,19 @@ def test_states_of_another_policy_and_bad_input(tmp_path, capsys):
     assert "no such model file" in capsys.readouterr().err
     assert script.main(["--algo", "mpo", "--model", mpac, "--env", "SafePointMass-v0"]) == 2
     assert "load it with MPAC.load" in capsys.readouterr().err
+
+
+def test_e_step_table_rows_and_a_head_agrees_with_itself(tmp_path, capsys):
+    model, path = saved(tmp_path, MPAC, "mpac")
+    script = load_script("inspect_influence")
+    argv = ["--algo", "mpac", "--model", path, "--env", "SafePointMass-v0", "-n", "30", "--e-step"]
+    assert script.main(argv) == 0
+    out = capsys.readouterr().out
+    lines = {line.split(" | ")[0].lstrip("| "): line for line in out.splitlines() if line.startswith("| ")}
+    for name in ("goal", "effort", "composite (Eq. 11)", "per-component mixture"):
+        assert name in lines, name
+    # each head's shift has cosine +1.00 with itself (first column: goal, second: effort)
+    assert lines["goal"].rstrip(" |").split(" | ")[3] == "+1.00"
+    assert lines["effort"].rstrip(" |").split(" | ")[4] == "+1.00"
+    shift = float(lines["composite (Eq. 11)"].split(" | ")[2])
+    assert 0 < shift < 1  # a KL-bounded step of a policy with std ~0.3
