@@ -1,7 +1,8 @@
 # The candidate configuration of docs/rest_trap.md at the CPU table's full length, before it may
-# become MPAC's default: per-component E-steps (MO-MPO), the Lagrangian instead of CRPO's switch, the
-# constraint estimated on the newest transitions. The only configuration of the 25k-step screens
-# (protocols/diag_rest3.yml, seeds 20-21) that was moving within the budget on both seeds.
+# become MPAC's default: the Lagrangian instead of CRPO's switch, with the constraint estimated on the
+# newest transitions (the paper's composite E-step otherwise). In the 25k-step screens (seeds 20-21)
+# it was moving and at cost 0 on both seeds (protocols/diag_rest4.yml: 199.5 and 124.4 at 25k), as
+# was the same with per-component E-steps (protocols/diag_rest3.yml: 98.3 and 114.3).
 #
 #   python scripts/reproduce.py protocols/cpu_cartpole_candidate.yml --dry-run
 #   python scripts/reproduce.py protocols/cpu_cartpole_candidate.yml -o results/cpu_cartpole_candidate --n-jobs 2
@@ -15,7 +16,7 @@
 # cost is <= 100 on at least 2 of the 3 seeds and (c) no seed returns below 50 (at rest). Otherwise
 # MPAC's defaults stay the paper's, and the README says what the candidate did.
 name: cpu_cartpole_candidate
-description: the rest-trap candidate (per-component E-steps, Lagrangian, recent-state constraint) vs CRPO, 100k steps, seeds 22-24
+description: the rest-trap candidate (the Lagrangian on recent states) vs CRPO, 100k steps, seeds 22-24
 tasks: [CartpoleSwingup-RWRL]
 methods: [crpo]
 seeds: [22, 23, 24]
@@ -32,7 +33,7 @@ shared:
 variants:
   mpac_candidate:
     algo: mpac
-    hyperparams: {e_step: per_component, safety: lagrangian, constraint_states: recent}
+    hyperparams: {safety: lagrangian, constraint_states: recent}
 
 training:
   eval_freq: 10000
