@@ -36,11 +36,7 @@ def _check_finite(value: np.ndarray, what: str, env_index: int) -> None:
 
 
 def _check_finite_observation(value: Any, what: str, n_envs: int) -> None:
-    """A float observation batch ``(n_envs, ...)`` (dict observations: each key) must be finite."""
-    if isinstance(value, dict):
-        for key, part in value.items():
-            _check_finite_observation(part, f"{what} [{key!r}]", n_envs)
-        return
+    """A float observation batch ``(n_envs, ...)`` must be finite."""
     array = np.asarray(value)
     if not np.issubdtype(array.dtype, np.floating):
         return

@@ -1229,7 +1229,7 @@ class MPAC(OffPolicyAlgorithm):
         that does not hold (e.g. a wrapper that rescales or negates the reward without declaring its
         own), and the targets would be clipped to the wrong interval. Raises before any update uses it.
         """
-        ranges = getattr(self, "_checked_ranges", None)
+        ranges = self._checked_ranges
         if ranges is None or not isinstance(buffer, MultiObjectiveReplayBuffer):
             return
         low, high, low_checked, high_checked = ranges
