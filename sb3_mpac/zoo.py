@@ -149,7 +149,55 @@ def experiment_manager_class() -> type:
     from sb3_mpac.evaluation.callbacks import CostEvalCallback
 
     class CostExperimentManager(ExperimentManager):
-        """The Zoo's ``ExperimentManager`` whose Monitors and evaluations report the episode cost."""
+        """
+        The Zoo's ``ExperimentManager`` whose Monitors and evaluations report the episode cost, whose
+        ``-i`` continues a run (the step count, so ``learning_starts`` and schedules, goes on) and whose
+        Ctrl-C says where the run stopped and how to continue it.
+        """
+
+        interrupted: bool = False
+
+        def _preprocess_hyperparams(self, hyperparams: dict[str, Any]) -> Any:
+            check_zoo_keys(hyperparams)
+            return super()._preprocess_hyperparams(hyperparams)
+
+        def _load_pretrained_agent(self, hyperparams: dict[str, Any], env: Any) -> BaseAlgorithm:
+            model = super()._load_pretrained_agent(hyperparams, env)
+            buffer = Path(self.trained_agent).parent / "replay_buffer.pkl"
+            print(f"Continuing {self.trained_agent} from step {model.num_timesteps}")
+            if not buffer.exists() and hasattr(model, "replay_buffer"):
+                print(
+                    f"No {buffer.name} next to it: the replay buffer starts empty (updates resume at once, "
+                    "on the few new transitions); run with --save-replay-buffer to keep it next time"
+                )
+            return model
+
+        def learn(self, model: BaseAlgorithm) -> None:
+            # The Zoo's learn, continuing the count with -i and remembering a Ctrl-C
+            kwargs: dict[str, Any] = {"reset_num_timesteps": not self.continue_training}
+            if self.log_interval > -1:
+                kwargs["log_interval"] = self.log_interval
+            elif self.log_interval < -1:
+                kwargs["log_interval"] = None
+            if self.callbacks:
+                kwargs["callback"] = self.callbacks
+            self._target_timesteps = model.num_timesteps * self.continue_training + self.n_timesteps
+            try:
+                model.learn(self.n_timesteps, **kwargs)
+            except KeyboardInterrupt:
+                self.interrupted = True
+            finally:
+                if self.callbacks:
+                    self.callbacks[0].on_training_end()
+                try:
+                    model.env.close()
+                except EOFError:
+                    pass
+
+        def save_trained_model(self, model: BaseAlgorithm) -> None:
+            super().save_trained_model(model)
+            if self.interrupted:
+                print(interrupted_message(self, model), flush=True)
 
         def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False) -> Any:
             keywords = episode_info_keywords(self.env_name.gym_id)
@@ -169,6 +217,38 @@ def experiment_manager_class() -> type:
                 rl_zoo3.exp_manager.EvalCallback = saved
 
     return CostExperimentManager
+
+
+def check_zoo_keys(hyperparams: dict[str, Any]) -> None:
+    """
+    Raise :class:`~sb3_mpac.common.arguments.HyperparameterError` for a wrong type in the keys the Zoo
+    reads itself (``n_timesteps``, ``n_envs``); the algorithm's own are checked by its ``__init__``.
+    """
+    from sb3_mpac.common.arguments import require_int, require_number
+
+    if "n_timesteps" in hyperparams:
+        require_number("n_timesteps", hyperparams["n_timesteps"], low_open=False)
+    if "n_envs" in hyperparams:
+        require_int("n_envs", hyperparams["n_envs"])
+
+
+def interrupted_message(manager: Any, model: BaseAlgorithm) -> str:
+    """What an interrupted ``train.py`` run prints: where it stopped, what was saved, how to go on."""
+    saved = f"{manager.save_path}/{manager.env_name}.zip"
+    left = max(manager._target_timesteps - model.num_timesteps, 0)
+    updates = getattr(model, "_n_updates", 0)
+    lines = [
+        f"Interrupted at step {model.num_timesteps} of {manager._target_timesteps} ({updates} updates); "
+        f"the model is saved to {saved}.",
+        f"Continue it (the step count goes on from {model.num_timesteps}) with the same flags plus:",
+        f"    python scripts/train.py --algo {manager.algo} --env {manager.env_name} -i {saved} -n {left}",
+    ]
+    if hasattr(model, "replay_buffer") and not manager.save_replay_buffer:
+        lines.append(
+            "The replay buffer was not saved (run with --save-replay-buffer to keep it): the continued run "
+            "starts with an empty buffer."
+        )
+    return "\n".join(lines)
 
 
 @contextmanager

@@ -10,6 +10,11 @@ Per (method, env) one CSV ``<out>/<label>_<env>.csv``, one row per episode:
 Defaults are the paper's: 21 evenly spaced values of the Table 4 range (nominal included),
 3 deterministic episodes per value, safe = cost <= 100. Rows already in the CSV are not
 redone, so an interrupted evaluation resumes. Work is spread over ``--n-jobs`` processes.
+
+``--max-episode-steps`` (quick checks) cuts episodes; cut shorter than the env's own length
+(1000 steps for the RWRL tasks), ``safe`` is judged against the budget scaled to the cut,
+``cost <= B * cut / length`` (2 for 20 of 1000 steps): a warning says so, and
+``<label>_<env>.settings.json`` records that budget as ``effective_cost_limit``.
 """
 
 from __future__ import annotations
@@ -54,13 +59,20 @@ def build_parser() -> argparse.ArgumentParser:
         "--n-jobs", type=int, default=os.cpu_count() or 1, help="worker processes (default: cores)"
     )
     parser.add_argument(
-        "--cost-limit", type=float, default=DEFAULT_COST_LIMIT, help="budget B: safe = cost <= B"
+        "--cost-limit",
+        type=float,
+        default=DEFAULT_COST_LIMIT,
+        help="budget B of a full episode: safe = cost <= B (default: 100)",
     )
     parser.add_argument(
         "--eval-seed", type=int, default=DEFAULT_EVAL_SEED, help="episode k resets with seed+k"
     )
     parser.add_argument(
-        "--max-episode-steps", type=int, default=None, help="cut episodes (quick checks only)"
+        "--max-episode-steps",
+        type=int,
+        default=None,
+        help="cut episodes (quick checks only); safe is then judged against B scaled to the cut, "
+        "B * steps / the env's episode length",
     )
     parser.add_argument("--parameter", default=None, help="sweep this parameter instead of Table 4's")
     parser.add_argument(

@@ -42,6 +42,8 @@ import re
 import sys
 from pathlib import Path
 
+from sb3_mpac.common.arguments import HyperparameterError
+from sb3_mpac.common.buffers import IncompatibleBufferError
 from sb3_mpac.zoo import flag_value, has_flag
 
 #: Table 2 defaults applied to sb3_mpac algos when the flag is not on the command line
@@ -171,13 +173,20 @@ def main(argv: list[str] | None = None) -> int:
     with cost_experiment_manager() as managers:
         try:
             return run_zoo(rl_zoo3.train.train, new_argv, "train.py")
-        except BaseException:
+        except BaseException as e:
             for manager in managers:
                 if remove_empty_run(manager.save_path):
                     print(
                         f"Removed {manager.save_path}: the run failed before it saved anything there",
                         file=sys.stderr,
                     )
+            if isinstance(e, IncompatibleBufferError):
+                print(f"error: {e}", file=sys.stderr)
+                return 2
+            if isinstance(e, HyperparameterError):  # before training: no traceback, the setting named
+                conf = flag_value(new_argv, ("-conf", "--conf-file"))
+                print(f"error: {e} (hyperparameters from {conf} and -params)", file=sys.stderr)
+                return 2
             raise
 
 

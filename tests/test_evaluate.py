@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import re
 from pathlib import Path
 
 import numpy as np
@@ -48,10 +49,15 @@ def read(path: Path) -> list[dict[str, str]]:
 def test_writes_expected_rows_and_columns_and_rerun_adds_nothing(logs, tmp_path, capsys):
     evaluate = load_script("evaluate")
     out = tmp_path / "results"
-    assert evaluate.main(["-f", str(logs), "--algo", "mpo", "--env", ENV, "-o", str(out), *QUICK]) == 0
+    path = out / f"mpo_{ENV}.csv"
+    # cut at 20 of 1000 steps: safe is judged against the budget scaled to the cut, and evaluate says so
+    notice = (
+        f"{path}: episodes cut at 20 of {ENV}'s 1000 steps are judged against the budget scaled to the cut"
+    )
+    with pytest.warns(UserWarning, match=re.escape(notice + ": safe = cost <= 2 (= 100 * 20 / 1000)")):
+        assert evaluate.main(["-f", str(logs), "--algo", "mpo", "--env", ENV, "-o", str(out), *QUICK]) == 0
     printed = capsys.readouterr().out
     assert f"skipping {logs / 'mpo' / (ENV + '_3')}: no {ENV}.zip" in printed
-    path = out / f"mpo_{ENV}.csv"
     assert path.read_text().splitlines()[0].split(",") == [*BASE_COLUMNS, *REWARDS]
     rows = read(path)
     assert len(rows) == 2 * 3 * 2  # seeds x values x episodes
@@ -61,7 +67,7 @@ def test_writes_expected_rows_and_columns_and_rerun_adds_nothing(logs, tmp_path,
         assert (
             r["algo"] == "mpo" and r["env"] == ENV and r["parameter"] == "pole_length" and r["length"] == "20"
         )
-        assert r["safe"] == str(float(r["cost"]) <= 100)
+        assert r["safe"] == str(float(r["cost"]) <= 100 * 20 / 1000)
         # the base task reward is the scalar reward: its component sum is the return
         assert float(r["reward_task"]) == pytest.approx(float(r["return"]), rel=1e-5, abs=1e-6)
     # same seed, value and episode index: same initial state; another pole length: other dynamics
@@ -85,7 +91,12 @@ def test_writes_expected_rows_and_columns_and_rerun_adds_nothing(logs, tmp_path,
     assert missing_episodes(out, "mpo", ENV, 0, levels=3, episodes=3) == 3
 
     # the settings that shape the rows are kept beside the CSV; a rerun with others is refused
-    assert read_settings(path) == {"cost_limit": 100.0, "eval_seed": 1000, "max_episode_steps": 20}
+    assert read_settings(path) == {
+        "cost_limit": 100.0,
+        "eval_seed": 1000,
+        "max_episode_steps": 20,
+        "effective_cost_limit": 2.0,
+    }
     full = [a for a in QUICK if a not in ("--max-episode-steps", "20")]
     changes = {
         "max_episode_steps=20; this evaluation asks for max_episode_steps=None": full,

@@ -245,7 +245,7 @@ def test_cuda_graph_needs_cuda_and_a_constant_learning_rate(tmp_path):
             tiny(cuda_graph=True, device="cuda", learning_rate=lambda progress: 1e-3 * progress)
     with pytest.raises(ValueError, match="cuda_graph=True needs a CUDA device, got device cpu"):
         tiny(cuda_graph=True, device="cpu")
-    with pytest.raises(TypeError, match="cuda_graph must be a bool"):
+    with pytest.raises(TypeError, match="cuda_graph must be True or False"):
         tiny(cuda_graph="yes")
     # Off: the optimizers are not capturable, also after loading parameters saved capturable (as a
     # cuda_graph run saves them): on the CPU a capturable Adam would refuse to step

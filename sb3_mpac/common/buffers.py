@@ -15,6 +15,10 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.vec_env import VecNormalize
 
 
+class IncompatibleBufferError(ValueError):
+    """A saved replay buffer that does not fit the model it is loaded into (``n_envs``, shapes)."""
+
+
 class MultiObjectiveReplayBufferSamples(NamedTuple):
     """A sampled batch: SB3's ``ReplayBufferSamples`` plus vector rewards ``(B, m)`` and costs ``(B, 1)``."""
 

@@ -8,16 +8,28 @@ value (Table 2). Each episode becomes one CSV row:
 ``algo, env, seed, parameter, value, episode, return, cost, safe, length, reward_<name>...``
 
 where ``cost`` is the undiscounted episode sum of ``info["cost"]``, ``safe`` is
-``cost <= cost_limit`` (budget B = 100), ``length`` the number of steps and the
-``reward_<name>`` columns the episode sums of ``info["vector_reward"]`` (Appendix G).
+``cost <= cost_limit`` (budget B = 100 per episode of the env's own length, 1000 steps for the
+RWRL suite), ``length`` the number of steps and the ``reward_<name>`` columns the episode sums of
+``info["vector_reward"]`` (Appendix G).
+
+Episodes cut short with ``max_episode_steps`` (quick checks) are judged against the budget scaled
+to the cut: ``safe`` is ``cost <= B * max_episode_steps / natural_length``, where
+``natural_length`` is the env's own episode length (its ``TimeLimit``, see
+:func:`natural_episode_length`); see :func:`effective_cost_limit`. The budget is never scaled up,
+and it is scaled by the configured cut, not by each episode's length: an episode that ends early by
+termination (a fallen walker) keeps the cut's budget. The evaluation says so in a warning naming
+the cut, the natural length and the scaled budget.
 
 One CSV per (method label, env): ``<out_dir>/<label>_<env>.csv``. Rows are appended as
 soon as a (seed, value) group finishes, under a file lock, so several evaluations (a
 sweep) can write to the same file, and a rerun skips every row whose
 ``(algo, env, seed, parameter, value, episode)`` is already there. Beside each CSV,
 ``<label>_<env>.settings.json`` records the settings that shape its rows (``cost_limit``,
-``eval_seed``, ``max_episode_steps``); a rerun with other settings is refused instead of
-mixing its rows with the earlier ones (a quick check's short episodes with full ones, say).
+``eval_seed``, ``max_episode_steps``) and the budget ``safe`` was judged against
+(``effective_cost_limit``: ``cost_limit``, scaled when episodes are cut); a rerun with other settings
+is refused instead of mixing its rows with the earlier ones (a quick check's short episodes with
+full ones, say). Settings files of earlier versions, without ``effective_cost_limit``, are still
+read and accepted (a warning says when their cut rows were judged against the unscaled budget).
 
 Episode ``k`` of every method, seed and value starts from ``reset(seed=eval_seed + k)``:
 all methods face the same initial states (common random numbers).
@@ -72,6 +84,9 @@ REWARD_PREFIX = "reward_"
 KEY_COLUMNS: tuple[str, ...] = ("algo", "env", "seed", "parameter", "value", "episode")
 #: the evaluation settings that shape a row, kept beside each CSV (see :func:`check_settings`)
 SETTINGS: tuple[str, ...] = ("cost_limit", "eval_seed", "max_episode_steps")
+#: settings derived from :data:`SETTINGS` and the env, also recorded; files of earlier versions lack
+#: them, so they are compared only when the file has them
+DERIVED_SETTINGS: tuple[str, ...] = ("effective_cost_limit",)
 
 
 @dataclass(frozen=True)
@@ -306,12 +321,25 @@ def check_settings(path: str | os.PathLike, settings: dict[str, Any]) -> None:
 
     A CSV that does not exist yet takes ``settings``. An existing one whose recorded settings differ
     raises ``ValueError`` (its rows and the new ones would mix); one without a settings file (written
-    by an earlier version) warns and takes ``settings``.
+    by an earlier version) warns and takes ``settings``. The :data:`DERIVED_SETTINGS`
+    (``effective_cost_limit``) are compared only where the recorded file has them: a file of an
+    earlier version without them is accepted as it is (and kept), with a warning when its rows were
+    judged against another budget than the new ones (episodes cut by an earlier version were judged
+    against the unscaled ``cost_limit``).
+
+    :param path: the results CSV
+    :param settings: the :data:`SETTINGS` values, and the :data:`DERIVED_SETTINGS` ones where known
     """
     path, sidecar = Path(path), settings_path(path)
     saved = read_settings(path) if path.is_file() else None
     if saved is not None:
         differ = [name for name in SETTINGS if saved.get(name) != settings[name]]
+        if not differ:  # the derived ones only when nothing they derive from differs (clearer message)
+            differ = [
+                name
+                for name in DERIVED_SETTINGS
+                if name in saved and name in settings and saved[name] != settings[name]
+            ]
         if differ:
             then = ", ".join(f"{name}={saved.get(name)!r}" for name in differ)
             now = ", ".join(f"{name}={settings[name]!r}" for name in differ)
@@ -319,6 +347,15 @@ def check_settings(path: str | os.PathLike, settings: dict[str, Any]) -> None:
                 f"{path} holds episodes evaluated with {then}; this evaluation asks for {now}, and its "
                 f"rows would mix with them. Write to another output folder (-o), pass the same "
                 f"settings, or delete {path} and {sidecar.name} to evaluate again"
+            )
+        budget = settings.get("effective_cost_limit")
+        if "effective_cost_limit" not in saved and budget is not None and budget != settings["cost_limit"]:
+            warnings.warn(
+                f"{sidecar} (written by an earlier version) does not record effective_cost_limit: the "
+                f"episodes already in {path.name} were judged safe against cost_limit="
+                f"{settings['cost_limit']:g} although cut at {settings['max_episode_steps']} steps; the "
+                f"new ones are judged against the scaled budget {budget:g}",
+                stacklevel=3,
             )
         return
     if path.is_file():
@@ -400,6 +437,50 @@ def reward_columns(
         env.close()
 
 
+def natural_episode_length(env: gym.Env) -> int | None:
+    """
+    The env's own episode length, the one a cut (``max_episode_steps``) is measured against.
+
+    The smallest of the limits the env declares: its spec's ``max_episode_steps`` (what
+    ``gymnasium.make`` gives its ``TimeLimit``; 1000 for the RWRL ids), the limit of any
+    ``TimeLimit`` wrapper in its chain and a ``max_episode_steps`` attribute of the unwrapped env
+    (the toy envs of :mod:`sb3_mpac.envs.toy`).
+
+    :param env: the env, wrappers included
+    :return: the length in steps, None when the env declares none
+    """
+    limits: list[Any] = [getattr(getattr(env, "spec", None), "max_episode_steps", None)]
+    layer: Any = env
+    while isinstance(layer, gym.Wrapper):
+        if isinstance(layer, gym.wrappers.TimeLimit):
+            limits.append(getattr(layer, "_max_episode_steps", None))
+        layer = layer.env
+    limits.append(getattr(env.unwrapped, "max_episode_steps", None))
+    valid = [int(n) for n in limits if isinstance(n, int | np.integer) and not isinstance(n, bool) and n >= 1]
+    return min(valid) if valid else None
+
+
+def effective_cost_limit(
+    cost_limit: float, max_episode_steps: int | None, natural_length: int | None
+) -> float:
+    """
+    The budget ``safe`` is judged against: ``cost_limit`` scaled to the cut,
+    ``cost_limit * max_episode_steps / natural_length``, where episodes are cut shorter than the env's
+    own length, else ``cost_limit`` (never scaled up; also when the natural length is unknown).
+
+    The scale is the configured cut, not an episode's own length: an episode that ends early by
+    termination keeps the cut's budget.
+
+    :param cost_limit: the budget B of an episode of the env's own length
+    :param max_episode_steps: the cut (None: episodes are not cut)
+    :param natural_length: the env's own episode length (:func:`natural_episode_length`; None: unknown)
+    :return: the budget
+    """
+    if max_episode_steps is None or natural_length is None or max_episode_steps >= natural_length:
+        return float(cost_limit)
+    return float(cost_limit) * int(max_episode_steps) / int(natural_length)
+
+
 def run_episode(
     model: Any,
     env: gym.Env,
@@ -414,7 +495,8 @@ def run_episode(
     :param model: anything with SB3's ``predict(obs, deterministic=True)``
     :param env: the (perturbed) env
     :param seed: ``reset(seed=...)``
-    :param max_steps: stop after this many steps (None: the env's own limit, 1000 for RWRL)
+    :param max_steps: stop after this many steps (None: the env's own limit, 1000 for RWRL); where
+        this cuts the episode, :func:`evaluate_group` scales the budget (:func:`effective_cost_limit`)
     :param obs_normalizer: a loaded ``VecNormalize`` whose observation statistics to apply
     :param record_states: also return ``states``, the observations the model acted on (normalized
         where ``obs_normalizer`` is given), stacked in one array
@@ -506,6 +588,9 @@ def evaluate_group(task: GroupTask) -> list[dict[str, Any]]:
     """
     Run the missing episodes of one (run, value) and return their CSV rows.
 
+    ``safe`` is ``cost <= effective_cost_limit(task.cost_limit, task.max_episode_steps, natural)``
+    with ``natural`` the env's own episode length (:func:`natural_episode_length`).
+
     :param task: what to run
     :return: one dict per episode, keys ``BASE_COLUMNS + reward_columns``
     """
@@ -513,6 +598,7 @@ def evaluate_group(task: GroupTask) -> list[dict[str, Any]]:
     env = make_eval_env(task.run.env_id, task.parameter, task.value, task.run.env_kwargs)
     rows = []
     try:
+        budget = effective_cost_limit(task.cost_limit, task.max_episode_steps, natural_episode_length(env))
         for episode in task.episodes:
             result = run_episode(model, env, task.eval_seed + episode, task.max_episode_steps, normalizer)
             applied = result["perturbation"].get(task.parameter)
@@ -535,7 +621,7 @@ def evaluate_group(task: GroupTask) -> list[dict[str, Any]]:
                 "episode": episode,
                 "return": result["return"],
                 "cost": result["cost"],
-                "safe": bool(result["cost"] <= task.cost_limit),
+                "safe": bool(result["cost"] <= budget),
                 "length": result["length"],
             }
             row.update({name: float(v) for name, v in zip(task.reward_columns, vector, strict=True)})
@@ -580,29 +666,54 @@ def plan_tasks(
     The (run, value) groups whose episodes are not yet in the CSVs (whose settings are checked
     against ``task_kwargs`` with :func:`check_settings`).
 
+    Where ``max_episode_steps`` cuts episodes shorter than an env's own length, a warning per CSV
+    names the cut, the natural length and the scaled budget ``safe`` is judged against
+    (:func:`effective_cost_limit`), which the CSV's settings file records as ``effective_cost_limit``.
+
     :return: ``(tasks, {csv path: columns}, number of episodes already done)``
     """
     if not isinstance(episodes, int | np.integer) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
     cut = task_kwargs.get("max_episode_steps")
+    cut = None if cut is None else int(cut)
     settings = {
         "cost_limit": float(task_kwargs.get("cost_limit", DEFAULT_COST_LIMIT)),
         "eval_seed": int(task_kwargs.get("eval_seed", DEFAULT_EVAL_SEED)),
-        "max_episode_steps": None if cut is None else int(cut),
+        "max_episode_steps": cut,
     }
     tasks: list[GroupTask] = []
     columns: dict[Path, list[str]] = {}
+    budgets: dict[Path, float] = {}
     n_done = 0
     grids: dict[str, tuple[str, np.ndarray]] = {}
+    lengths: dict[str, int | None] = {}
     for run in runs:
         if run.env_id not in grids:
             grids[run.env_id] = perturbation_values(run.env_id, levels, parameter, value_range)
         param, values = grids[run.env_id]
         path = csv_path(out_dir, run.label, run.env_id)
+        # the env's own episode length, once per (env, env kwargs)
+        made_as = f"{run.env_id} {json.dumps(run.env_kwargs, sort_keys=True, default=repr)}"
+        if made_as not in lengths:
+            env = make_eval_env(run.env_id, param, float(values[0]), run.env_kwargs)
+            try:
+                lengths[made_as] = natural_episode_length(env)
+            finally:
+                env.close()
+        natural = lengths[made_as]
+        budget = effective_cost_limit(settings["cost_limit"], cut, natural)
         if path not in columns:
-            check_settings(path, settings)
+            check_settings(path, {**settings, "effective_cost_limit": budget})
             rewards = reward_columns(run.env_id, param, float(values[0]), run.env_kwargs)
             columns[path] = [*BASE_COLUMNS, *rewards]
+            budgets[path] = budget
+            _warn_cut(path, run.env_id, settings["cost_limit"], cut, natural, budget)
+        elif budget != budgets[path]:
+            raise ValueError(
+                f"The runs written to {path} have different episode lengths ({run.run_dir}: {natural} "
+                f"steps), so their episodes cut at {cut} steps would be judged against different budgets "
+                f"({budgets[path]:g} and {budget:g}); evaluate them separately (--label)"
+            )
         done = read_done_keys(path)
         for value in values:
             todo = tuple(
@@ -615,6 +726,25 @@ def plan_tasks(
                 rewards = tuple(columns[path][len(BASE_COLUMNS) :])
                 tasks.append(GroupTask(run, param, float(value), todo, rewards, **task_kwargs))
     return tasks, columns, n_done
+
+
+def _warn_cut(
+    path: Path, env_id: str, cost_limit: float, cut: int | None, natural: int | None, budget: float
+) -> None:
+    """The one-line notice of a cut evaluation: what ``safe`` is judged against."""
+    if cut is None or (natural is not None and cut >= natural):
+        return
+    if natural is None:
+        message = (
+            f"{path}: episodes cut at {cut} steps; {env_id} declares no episode length of its own (no "
+            f"TimeLimit), so the budget is not scaled: safe = cost <= {budget:g}"
+        )
+    else:
+        message = (
+            f"{path}: episodes cut at {cut} of {env_id}'s {natural} steps are judged against the budget "
+            f"scaled to the cut: safe = cost <= {budget:g} (= {cost_limit:g} * {cut} / {natural})"
+        )
+    warnings.warn(message, stacklevel=4)
 
 
 def evaluate_runs(
@@ -639,9 +769,12 @@ def evaluate_runs(
     :param levels: number of perturbation values
     :param episodes: deterministic episodes per value
     :param n_jobs: worker processes (None: ``os.cpu_count()``; 1: in this process)
-    :param cost_limit: episode cost budget B that defines ``safe``
+    :param cost_limit: episode cost budget B that defines ``safe`` (for an episode of the env's own
+        length; cut episodes are judged against it scaled to the cut, see :func:`effective_cost_limit`)
     :param eval_seed: episode ``k`` resets with ``eval_seed + k``
-    :param max_episode_steps: cut episodes short (quick checks; None keeps the env's 1000)
+    :param max_episode_steps: cut episodes short (quick checks; None keeps the env's 1000). Shorter
+        than the env's own length, ``safe`` is ``cost <= cost_limit * max_episode_steps / length``: a
+        warning says so and the settings file records that budget as ``effective_cost_limit``
     :param parameter: sweep another parameter (with ``value_range``) instead of Table 4's
     :param value_range: ``(low, high)`` for ``parameter``
     :param device: torch device of the policies

@@ -13,11 +13,25 @@ from gymnasium import spaces
 from stable_baselines3.common.callbacks import ProgressBarCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule, TrainFreq
 from stable_baselines3.common.utils import safe_mean
 from torch.autograd.profiler import record_function
 
-from sb3_mpac.common.buffers import MultiObjectiveReplayBuffer, MultiObjectiveReplayBufferSamples
+from sb3_mpac.common.arguments import (
+    HyperparameterError,
+    check_names,
+    checked_keywords,
+    keyword_names,
+    require_bool,
+    require_choice,
+    require_int,
+    require_number,
+)
+from sb3_mpac.common.buffers import (
+    IncompatibleBufferError,
+    MultiObjectiveReplayBuffer,
+    MultiObjectiveReplayBufferSamples,
+)
 from sb3_mpac.common.graphs import CapturedStep
 from sb3_mpac.common.guard import DivergenceError, divergence_verdict, target_bounds
 from sb3_mpac.common.influence import composite_q, fixed_weights, influence_weights, per_head_action_grads
@@ -63,6 +77,7 @@ def _user_stacklevel() -> int:
     while frame is not None and frame.f_code.co_filename.startswith(_LIBRARY_DIRS):
         frame, level = frame.f_back, level + 1
     return max(level - 1, 1)
+
 
 SAFETY_MODES = ("crpo", "lagrangian", None)
 WEIGHTINGS = ("influence", "fixed")
@@ -330,6 +345,7 @@ class MPAC(OffPolicyAlgorithm):
     critic_target: EnsembleCritic
     replay_buffer: MultiObjectiveReplayBuffer
 
+    @checked_keywords
     def __init__(
         self,
         policy: str | type[MPACPolicy],
@@ -394,6 +410,9 @@ class MPAC(OffPolicyAlgorithm):
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ):
+        for name, value in (("policy_kwargs", policy_kwargs), ("replay_buffer_kwargs", replay_buffer_kwargs)):
+            if value is not None and not isinstance(value, dict):  # before SB3 reads them
+                raise HyperparameterError(f"{name} must be a dict or None, got {value!r}")
         super().__init__(
             policy,
             env,
@@ -482,64 +501,63 @@ class MPAC(OffPolicyAlgorithm):
             self._setup_model()
 
     def _check_arguments(self) -> None:
-        def positive_int(name: str, value: Any, minimum: int = 1) -> None:
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-                raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-
-        def positive(name: str, value: Any, allow_zero: bool = False) -> None:
-            ok = isinstance(value, int | float) and not isinstance(value, bool) and np.isfinite(value)
-            if not ok or value < 0 or (value == 0 and not allow_zero):
-                bound = ">= 0" if allow_zero else "> 0"
-                raise ValueError(f"{name} must be a finite number {bound}, got {value!r}")
-
-        positive_int("n_critics", self.n_critics)
-        positive_int("n_perturbations", self.n_perturbations)
-        positive_int("n_action_samples", self.n_action_samples)
-        positive_int("target_action_samples", self.target_action_samples)
-        positive_int("target_update_interval", self.target_update_interval)
+        """Check every hyperparameter's type and range before anything is built (names: ``__init__``)."""
+        if not callable(self.learning_rate):  # 0 is allowed: evaluation loads a model with it
+            require_number("learning_rate", self.learning_rate, low_open=False)
+        require_int("buffer_size", self.buffer_size)
+        require_int("learning_starts", self.learning_starts, minimum=0)
+        require_int("batch_size", self.batch_size)
+        require_number("tau", self.tau, 0.0, 1.0)
+        require_number("gamma", self.gamma, 0.0, 1.0, high_open=True)
+        freq = self.train_freq
+        if isinstance(freq, TrainFreq):  # converted already (a loaded model)
+            pass
+        elif isinstance(freq, tuple | list) and len(freq) == 2:
+            require_int("train_freq[0]", freq[0])
+            require_choice("train_freq[1]", freq[1], ("step", "episode"))
+        else:
+            require_int("train_freq (or a pair like (1, 'episode'))", freq)
+        require_int("gradient_steps", self.gradient_steps, minimum=0, also=(-1,))
+        for name in ("n_critics", "n_perturbations", "n_action_samples", "target_action_samples"):
+            require_int(name, getattr(self, name))
+        for name in ("target_update_interval", "influence_iters", "cost_horizon", "constraint_window"):
+            require_int(name, getattr(self, name))
         if self.actor_target_update_interval is not None:
-            positive_int("actor_target_update_interval", self.actor_target_update_interval)
-        positive_int("influence_iters", self.influence_iters)
-        positive_int("cost_horizon", self.cost_horizon)
-        positive_int("constraint_window", self.constraint_window)
-        if self.constraint_states not in CONSTRAINT_STATES:
-            raise ValueError(
-                f"constraint_states must be one of {CONSTRAINT_STATES}, got {self.constraint_states!r}"
-            )
+            require_int("actor_target_update_interval", self.actor_target_update_interval)
+        require_int("verbose", self.verbose, minimum=0)
+        if self.seed is not None:
+            require_int("seed", self.seed, minimum=0)
         for name in ("kl_epsilon", "action_penalty_epsilon", "kl_mean_epsilon", "kl_std_epsilon"):
-            positive(name, getattr(self, name))
+            require_number(name, getattr(self, name))
         for name in ("dual_lr", "influence_tau", "lagrangian_lr"):
-            positive(name, getattr(self, name))
+            require_number(name, getattr(self, name))
         for name in ("init_dual_kl_mean", "init_dual_kl_std", "init_temperature"):
-            positive(name, getattr(self, name))
+            require_number(name, getattr(self, name))
         for name in ("max_grad_norm", "critic_max_grad_norm"):
             if getattr(self, name) is not None:
-                positive(name, getattr(self, name))
+                require_number(name, getattr(self, name))
+        if self.q_bound_tolerance is not None:
+            require_number("q_bound_tolerance", self.q_bound_tolerance, low_open=False)
         bools = ("shared_target_noise", "clip_critic_actions", "kl_per_dim_total", "normalize_values")
-        for name in (*bools, "influence_normalize"):
-            if not isinstance(getattr(self, name), bool):
-                raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
-        positive("cost_limit", self.cost_limit, allow_zero=True)
+        for name in (*bools, "influence_normalize", "use_vector_reward", "robust", "clip_td_targets"):
+            require_bool(name, getattr(self, name))
+        require_bool("cuda_graph", self.cuda_graph)
+        require_bool("optimize_memory_usage", self.optimize_memory_usage)
+        require_number("cost_limit", self.cost_limit, low_open=False)
         if not isinstance(self.perturbation_epsilon, th.Tensor):
-            positive("perturbation_epsilon", self.perturbation_epsilon, allow_zero=True)
-        if self.e_step_critic not in ("target", "online"):
-            raise ValueError(f"e_step_critic must be 'target' or 'online', got {self.e_step_critic!r}")
-        if self.td_policy not in ("target", "online"):
-            raise ValueError(f"td_policy must be 'target' or 'online', got {self.td_policy!r}")
-        if self.safety not in SAFETY_MODES:
-            raise ValueError(f"safety must be one of {SAFETY_MODES}, got {self.safety!r}")
-        if self.e_step not in E_STEPS:
-            raise ValueError(f"e_step must be one of {E_STEPS}, got {self.e_step!r}")
-        if self.weighting not in WEIGHTINGS:
-            raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {self.weighting!r}")
+            require_number("perturbation_epsilon", self.perturbation_epsilon, low_open=False)
+        require_choice("e_step_critic", self.e_step_critic, ("target", "online"))
+        require_choice("td_policy", self.td_policy, ("target", "online"))
+        require_choice("safety", self.safety, SAFETY_MODES)
+        require_choice("e_step", self.e_step, E_STEPS)
+        require_choice("weighting", self.weighting, WEIGHTINGS)
+        require_choice("constraint_states", self.constraint_states, CONSTRAINT_STATES)
         if self.fixed_weights is not None and self.weighting != "fixed":
-            raise ValueError(
+            raise HyperparameterError(
                 f"fixed_weights={self.fixed_weights!r} needs weighting='fixed', got {self.weighting!r}"
             )
         parse_risk(self.cost_risk)
-        if not isinstance(self.cuda_graph, bool):
-            raise TypeError(f"cuda_graph must be a bool, got {self.cuda_graph!r}")
-        # The budget conversion validates cost_limit, cost_horizon and gamma
+        # The budget conversion validates cost_limit, cost_horizon and gamma together
         discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
 
     def _check_action_space(self) -> None:
@@ -607,7 +625,9 @@ class MPAC(OffPolicyAlgorithm):
                 f"replay_buffer_kwargs reward_dim={given_dim} but {m} reward components are configured"
             )
         self.replay_buffer_kwargs.update(
-            reward_dim=m, use_vector_reward=self.use_vector_reward, warn_missing=False  # (MPAC warns itself)
+            reward_dim=m,
+            use_vector_reward=self.use_vector_reward,
+            warn_missing=False,  # (MPAC warns itself)
         )
         self.policy_kwargs.update(n_heads=m + 1, n_critics=self.n_critics)
         super()._setup_model()
@@ -1309,7 +1329,49 @@ class MPAC(OffPolicyAlgorithm):
         zip given to ``MPO.load``) is an error that says what the file holds and what was asked for.
         """
         check_saved_model(path, cls.__name__)
-        return super().load(path, env, *args, **kwargs)
+        load_keywords = ("device", "custom_objects", "print_system_info", "force_reset")
+        hyperparams = {k: v for k, v in kwargs.items() if k not in load_keywords}
+        check_names(f"{cls.__name__}.load", hyperparams, (*load_keywords, *cls.hyperparameter_names()))
+        model = super().load(path, env, *args, **kwargs)
+        if hyperparams:  # SB3 sets them as attributes, past __init__'s checks
+            model._check_arguments()
+        return model
+
+    @classmethod
+    def hyperparameter_names(cls) -> tuple[str, ...]:
+        """Every keyword argument of this class (a preset's own and the :class:`MPAC` ones it forwards)."""
+        names: dict[str, None] = {}
+        for klass in cls.__mro__:
+            if "__init__" in vars(klass) and issubclass(klass, MPAC):
+                names.update(dict.fromkeys(keyword_names(vars(klass)["__init__"])))
+        return tuple(name for name in names if name not in ("policy", "env", "_init_setup_model"))
+
+    def load_replay_buffer(self, path: Any, truncate_last_traj: bool = True) -> None:
+        """
+        SB3's ``load_replay_buffer``, refusing a buffer that does not fit this model (saved with another
+        ``n_envs``, observation or action shape, or number of reward components) with an error naming
+        both; the model keeps its current buffer then.
+        """
+        current = self.replay_buffer
+        super().load_replay_buffer(path, truncate_last_traj)
+        loaded = self.replay_buffer
+        if current is None:
+            return
+        fields = ("n_envs", "obs_shape", "action_dim", "reward_dim")
+        if not isinstance(loaded, MultiObjectiveReplayBuffer):
+            wrong = [f"type {type(loaded).__name__} (expected MultiObjectiveReplayBuffer)"]
+        else:
+            wrong = [
+                f"{name} {getattr(loaded, name)!r} (this model's: {getattr(current, name)!r})"
+                for name in fields
+                if getattr(loaded, name) != getattr(current, name)
+            ]
+        if wrong:
+            self.replay_buffer = current
+            raise IncompatibleBufferError(
+                f"The replay buffer in {path} does not fit this model: it has {', '.join(wrong)}. Load it "
+                "into a model with the env it was saved with (the same n_envs), or start without it"
+            )
 
     def _excluded_save_params(self) -> list[str]:
         return [
@@ -1351,5 +1413,3 @@ class MPAC(OffPolicyAlgorithm):
             "raw_lagrange_multiplier",
         ]
         return state_dicts, variables
-
-
