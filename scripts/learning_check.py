@@ -10,7 +10,12 @@ schedule) are shown beside it. Tasks:
 - ``cartpole_cost``: ``CartpoleSwingup-RWRL`` with reward = -cost (keep the cart inside its 0.6 m zone;
   the same four);
 - ``cartpole``: ``CartpoleSwingup-RWRL`` itself (SAC, MPO, CRPO with ``cost_limit=0``, i.e. always
-  minimizing cost, and MPAC with its defaults).
+  minimizing cost, and MPAC with its defaults);
+- ``walker_walk``, ``walker_run``, ``quadruped_walk``, ``quadruped_run``: the calibration of the other
+  four RWRL tasks, SAC and MPO at the CPU tables' settings (2 x 64, 500 updates per 1000 steps, 100k
+  steps), return and episode cost every 20k steps; the target is MPO >= 0.9 x SAC's mean return at 100k.
+  Not part of the default ``--tasks`` (about an hour per MPO run on one core):
+  ``--tasks walker_walk,walker_run --seeds 0,1,2``.
 
 Each job (task x method x seed) writes ``<out>/<task>/<method>_seed<k>.json``; a rerun skips the jobs
 whose file exists. At the end one table per task (mean and spread over seeds at every evaluation), the
@@ -84,6 +89,21 @@ TASKS = {
         method_steps=dict(crpo=40_000, mpac=30_000),
     ),
 }
+#: The calibration of the other four RWRL tasks: SAC and MPO only, the CPU tables' ratio (500 updates
+#: per 1000 steps) and networks, 100k steps; return and episode cost at every evaluation, so that it
+#: shows whether the budget (100) binds for the unconstrained policies
+RWRL_CALIBRATION = {
+    name: Task(env_id, 100_000, 20_000, 3, ("sac", "mpo"), dict(LARGE, gamma=0.99))
+    for name, env_id in (
+        ("walker_walk", "WalkerWalk-RWRL"),
+        ("walker_run", "WalkerRun-RWRL"),
+        ("quadruped_walk", "QuadrupedWalk-RWRL"),
+        ("quadruped_run", "QuadrupedRun-RWRL"),
+    )
+}
+TASKS.update(RWRL_CALIBRATION)
+#: What the package's methods must reach beside SAC on the calibration tasks (mean over seeds)
+CALIBRATION_RATIO = 0.9
 #: Shared by every method: networks and batch
 COMMON = dict(batch_size=256, policy_kwargs=dict(net_arch=[64, 64]))
 #: Per-method arguments on top of the task's settings. Beside the default MPO (the paper's target EMA,
@@ -222,7 +242,7 @@ def table(task_name: str, results: dict[str, list[dict]]) -> str:
                 continue
             r, c = np.array([p[1] for p in points]), np.array([p[2] for p in points])
             cell = f"{r.mean():.1f} ± {r.std():.1f}"
-            if task_name == "cartpole":
+            if task_name == "cartpole" or task_name in RWRL_CALIBRATION:
                 cell += f" / {c.mean():.0f}"
             cells.append(cell + ("" if len(points) == len(results[method]) else f" (n={len(points)})"))
         lines.append(f"| {step} | " + " | ".join(cells) + " |")
@@ -306,6 +326,19 @@ def targets(out: Path) -> list[tuple[str, bool | None, str]]:
     else:
         checks.append(("Cartpole: MPO >= 0.9 x SAC at 100k (mean of seeds)", None, "not run"))
 
+    for name, task in RWRL_CALIBRATION.items():
+        mpo, sac = runs(name, "mpo"), runs(name, "sac")
+        what = f"{task.env_id}: MPO >= {CALIBRATION_RATIO} x SAC at {task.steps // 1000}k (mean of seeds)"
+        a = [value_at(r, task.steps) for r in mpo]
+        b = [value_at(r, task.steps) for r in sac]
+        if not mpo or not sac or None in a or None in b:
+            checks.append((what, None, "not run" if not mpo or not sac else "runs shorter"))
+            continue
+        costs = {m: [value_at(r, task.steps, column=2) for r in rs] for m, rs in (("MPO", mpo), ("SAC", sac))}
+        binds = ", ".join(f"{m} costs {np.round(c, 0).tolist()}" for m, c in costs.items())
+        measured = f"MPO {np.mean(a):.1f}, SAC {np.mean(b):.1f}; {binds} (budget 100)"
+        checks.append((what, float(np.mean(a)) >= CALIBRATION_RATIO * float(np.mean(b)), measured))
+
     every = [
         r for task in TASKS if (out / task).exists() for rs in load_results(out, task).values() for r in rs
     ]
@@ -378,7 +411,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--tasks", default=",".join(TASKS), help=f"comma-separated subset of {list(TASKS)}")
+    default_tasks = ",".join(t for t in TASKS if t not in RWRL_CALIBRATION)
+    parser.add_argument("--tasks", default=default_tasks, help=f"comma-separated subset of {list(TASKS)}")
     parser.add_argument(
         "--methods", default="sac,mpo,mpo_tau,mpo_acme,crpo,mpac", help="comma-separated subset"
     )
