@@ -35,10 +35,14 @@ def measure(
     model = make_mpac(getattr(sb3_mpac, algo), env_id, "cpu", net_arch=SIZES[size], batch_size=256)
     fill_buffer(model, 2_000)
     runs: dict[int, list[float]] = {n: [] for n in threads}
-    for _ in range(rounds):
-        for n in threads:
-            th.set_num_threads(n)
-            runs[n].append(time_updates(model, seconds)["ups"])
+    before = th.get_num_threads()
+    try:
+        for _ in range(rounds):
+            for n in threads:
+                th.set_num_threads(n)
+                runs[n].append(time_updates(model, seconds)["ups"])
+    finally:
+        th.set_num_threads(before)
     return {n: statistics.median(v) for n, v in runs.items()}
 
 

@@ -102,3 +102,11 @@ def test_bad_arguments(monkeypatch, argv, match):
     monkeypatch.setattr(sys, "argv", ["benchmark.py", *argv])
     with pytest.raises(ValueError, match=match):
         benchmark.main()
+
+
+def test_thread_benchmark_times_every_count_and_restores_the_threads():
+    threads_benchmark = load_script("benchmark_threads")
+    before = th.get_num_threads()
+    ups = threads_benchmark.measure("MPO", "SafePointMass-v0", "2x64", [1, 2], rounds=2, seconds=0.05)
+    assert sorted(ups) == [1, 2] and all(v > 0 for v in ups.values())
+    assert th.get_num_threads() == before
