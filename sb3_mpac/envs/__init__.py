@@ -1,7 +1,7 @@
 """Real-World RL Suite tasks as Gymnasium environments.
 
 Importing this package (``import sb3_mpac`` does) registers the five ids of the paper (and the
-toy tasks ``SafePointMass-v0`` and ``PointMass-v0`` of :mod:`sb3_mpac.envs.toy`):
+toy tasks ``SafePointMass-v0``, ``RestTrap-v0`` and ``PointMass-v0`` of :mod:`sb3_mpac.envs.toy`):
 
 >>> import gymnasium as gym, sb3_mpac
 >>> env = gym.make("WalkerWalk-RWRL", safety_coeff=0.25, perturb_spec={"param": "torso_length", "value": 0.4})
@@ -20,7 +20,7 @@ import gymnasium as gym
 
 from sb3_mpac.envs.perturbations import PARAMETERS
 from sb3_mpac.envs.rwrl import PROBES, TASKS, RWRLEnv, make_rwrl_env
-from sb3_mpac.envs.toy import SafePointMassEnv
+from sb3_mpac.envs.toy import RestTrapEnv, SafePointMassEnv
 from sb3_mpac.envs.wrappers import (
     CostInfoWrapper,
     EpisodeCostWrapper,
@@ -102,7 +102,8 @@ def episode_info_keywords(env: str | gym.Env) -> tuple[str, ...]:
     columns: ``episode_cost`` (the episode's cost sum) and ``episode_violations_<name>`` (steps with
     constraint ``<name>`` violated) per constraint, from :class:`EpisodeCostWrapper`.
 
-    :param env: a Gymnasium id (the RWRL ids and ``SafePointMass-v0`` have them, other ids none) or
+    :param env: a Gymnasium id (the RWRL ids, ``SafePointMass-v0`` and ``RestTrap-v0`` have them, other
+        ids none) or
         an env (the keys of the :class:`EpisodeCostWrapper` in its wrapper chain, if any)
     :return: the keys, ``()`` when the env has none
     """
@@ -111,6 +112,8 @@ def episode_info_keywords(env: str | gym.Env) -> tuple[str, ...]:
             names = PROBES[TASKS[env].domain].constraint_names
         elif env == "SafePointMass-v0":
             names = SafePointMassEnv.constraint_names
+        elif env == "RestTrap-v0":
+            names = RestTrapEnv.constraint_names
         else:
             return ()
         return ("episode_cost", *(violation_key(name) for name in names))
@@ -134,6 +137,8 @@ def _register() -> None:
     # A tiny env with a cost and a vector reward, for quick checks (sb3_mpac.envs.toy)
     if "SafePointMass-v0" not in gym.registry:
         gym.register(id="SafePointMass-v0", entry_point="sb3_mpac.envs.toy:make_safe_point_mass_env")
+    if "RestTrap-v0" not in gym.registry:
+        gym.register(id="RestTrap-v0", entry_point="sb3_mpac.envs.toy:make_rest_trap_env")
     if "PointMass-v0" not in gym.registry:
         gym.register(id="PointMass-v0", entry_point="sb3_mpac.envs.toy:PointMassEnv")
 

@@ -13,6 +13,9 @@ rewards). Episodes last ``max_episode_steps`` steps (truncation, never terminati
 ``render_mode="rgb_array"`` draws the square [-2, 2]^2 from above: hazard red, goal green, mass blue.
 ``gymnasium.make("SafePointMass-v0")`` adds :class:`~sb3_mpac.envs.wrappers.EpisodeCostWrapper`
 (running episode cost and violation count in ``info``, for SB3's ``Monitor``).
+
+:class:`RestTrapEnv` (``RestTrap-v0``, wrapped the same way) is a 1-D cart with the cartpole
+swing-up's rest trap in miniature (``tests/test_rest_trap_toy.py``).
 """
 
 from typing import Any
@@ -165,6 +168,85 @@ class PointMassEnv(_PointMass):
         return self._obs(), reward, False, self._steps >= self.max_episode_steps, {}
 
 
+class RestTrapEnv(_PointMass):
+    """
+    A 1-D cart with the cartpole swing-up's rest trap in miniature, for a fast learning test.
+
+    The cart starts at rest at ``x = 0`` and should move to a goal at ``x = goal`` and stop there.
+    ``v' = (1 - friction) v + dt * force * a``, ``x' = x + dt * v'`` (``dt = 0.1``, ``force = 3``,
+    ``friction = 0.1``: top speed 3), ``x`` clipped to [-2, 2]. Observation ``(x, v)``, action ``a`` in
+    [-1, 1]; episodes are truncated after ``max_episode_steps`` steps. Two reward components in [0, 1]:
+
+    - ``task``: ``exp(-((x - goal) / goal_width)^2)`` (about 0.02 at the start: nearly nothing to gain
+      from a small push, like the cartpole's upright terms with the pole down);
+    - ``still``: ``1 - |v| / 3`` (1 at rest, anywhere: like the cartpole's ``smooth_centered``).
+
+    The scalar reward is ``task * (1 + still) / 2`` (MPO's objective): 0.02 per step at the start,
+    about 1 at the goal. The per-step cost is 1 outside the zone ``|x| <= zone`` (the cartpole's
+    slider limit): a policy that goes to the goal and stops (return about 92 per 100 steps) costs 0,
+    while uniformly random actions (the warm-up) leave the zone in most episodes (cost about 46 per
+    100 steps), so a replay buffer keeps many costly states from the start.
+
+    The trap: CRPO with the cost estimated on the replay batch (``MPACPaper``) stays in cost mode
+    after the policy itself is safe (the warm-up's states keep the estimate above the budget); its
+    cost-minimizing E-step pulls the cart back to the centre, where ``still`` pays its most and
+    ``task`` almost nothing. ``tests/test_rest_trap_toy.py`` checks that the paper's configuration
+    ends there and that ``MPAC(safety="lagrangian", constraint_states="recent")`` reaches the goal
+    within the budget. The defaults are the ones that test uses.
+
+    :param max_episode_steps: Episode length (truncation)
+    :param goal: Position of the goal
+    :param goal_width: Width of the ``task`` reward around the goal
+    :param zone: Half-width of the safe zone (cost 1 outside it)
+    """
+
+    metadata = {"render_modes": []}
+    reward_names = ["task", "still"]
+    reward_risks = ["expectation", "expectation"]
+    constraint_names = ["zone"]
+    cost_constraints = ["zone"]
+    #: Per-step ranges (read by MPAC's divergence guard)
+    reward_range = (0.0, 1.0)
+    vector_reward_range = [(0.0, 1.0), (0.0, 1.0)]
+    cost_range = (0.0, 1.0)
+
+    def __init__(
+        self, max_episode_steps: int = 100, goal: float = 0.4, goal_width: float = 0.2, zone: float = 0.7
+    ):
+        super().__init__(1, max_episode_steps)
+        if goal_width <= 0 or zone <= 0:
+            raise ValueError(f"goal_width and zone must be > 0, got {goal_width} and {zone}")
+        self.goal, self.goal_width, self.zone = goal, goal_width, zone
+        self.dt, self.force, self.friction = 0.1, 3.0, 0.1
+        self.max_speed = self.dt * self.force / self.friction
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        self._position = np.zeros(1)
+        self._velocity = np.zeros(1)
+        self._steps = 0
+        return self._obs(), {}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        action = np.clip(np.asarray(action, dtype=np.float64).reshape(1), -1.0, 1.0)
+        self._velocity = (1.0 - self.friction) * self._velocity + self.dt * self.force * action
+        self._position = np.clip(self._position + self.dt * self._velocity, -2.0, 2.0)
+        self._steps += 1
+        x, v = float(self._position[0]), float(self._velocity[0])
+        task = float(np.exp(-(((x - self.goal) / self.goal_width) ** 2)))
+        still = max(0.0, 1.0 - abs(v) / self.max_speed)
+        outside = abs(x) > self.zone
+        info = {
+            "cost": float(outside),
+            "constraints": np.array([not outside]),
+            "vector_reward": np.array([task, still], dtype=np.float32),
+        }
+        truncated = self._steps >= self.max_episode_steps
+        return self._obs(), task * (1.0 + still) / 2.0, False, truncated, info
+
+
 def make_safe_point_mass_env(**kwargs: Any) -> gym.Env:
     """``gymnasium.make("SafePointMass-v0")`` entry point: ``EpisodeCostWrapper(SafePointMassEnv(**kwargs))``.
 
@@ -173,3 +255,13 @@ def make_safe_point_mass_env(**kwargs: Any) -> gym.Env:
     from sb3_mpac.envs.wrappers import EpisodeCostWrapper
 
     return EpisodeCostWrapper(SafePointMassEnv(**kwargs))
+
+
+def make_rest_trap_env(**kwargs: Any) -> gym.Env:
+    """``gymnasium.make("RestTrap-v0")`` entry point: ``EpisodeCostWrapper(RestTrapEnv(**kwargs))``.
+
+    :param kwargs: :class:`RestTrapEnv` arguments
+    """
+    from sb3_mpac.envs.wrappers import EpisodeCostWrapper
+
+    return EpisodeCostWrapper(RestTrapEnv(**kwargs))

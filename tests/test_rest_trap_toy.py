@@ -1,0 +1,106 @@
+"""
+The cartpole's rest trap in miniature: ``RestTrap-v0`` (:class:`sb3_mpac.envs.toy.RestTrapEnv`).
+
+A 1-D cart starts at rest at x = 0 and is paid (``task``) near the goal x = 0.4; a second component
+(``still``) pays most at rest; the cost is 1 outside |x| <= 0.7. The 1000 warm-up steps of uniformly
+random actions leave the zone in most episodes, so the replay buffer keeps costly states from the
+start. MPAC as the paper configures it (``MPACPaper``: CRPO's switch, the constraint estimated on the
+replay batch) is in cost mode for most updates from about 2000-3000 steps although its own policy
+is safe, and its cost-minimizing E-step brings the cart back to the centre and stops it there
+(standing still from the start scores 1.8). ``MPAC(safety="lagrangian", constraint_states="recent")``
+(the constraint on the newest 1000 transitions, 10 episodes) goes to the goal and stops there at
+cost 0 (a hand-made controller scores 92). Deterministic evaluation, one 100-step episode (the env
+is deterministic).
+
+Measured with these settings (5000 steps, 400 updates), seeds 0-4: ``MPACPaper`` 9.5 / 5.6 / 1.9 /
+6.8 / 8.6 at cost 0 (final x 0.11 / 0.06 / 0.00 / 0.08 / 0.09); the candidate 88.7 / 78.6 / 84.0 /
+73.4 / 90.3 at cost 0 (final x 0.43 / 0.33 / 0.35 / 0.32 / 0.38).
+
+What this toy does not reproduce: the decomposition's own hold on the rest. Unconstrained MPAC
+(``safety=None``) reaches the goal like MPO does, the scalar CRPO rests like ``MPACPaper`` while in
+cost mode, and both leave the rest once the cost mode ends (about 6000-7000 steps): the test is of
+CRPO's switch on the replay batch against the Lagrangian on recent states, at 5000 steps.
+"""
+
+import gymnasium as gym
+import torch as th
+from stable_baselines3.common.env_util import make_vec_env
+
+import sb3_mpac  # noqa: F401  (registers RestTrap-v0)
+from sb3_mpac import MPAC, MPACPaper
+
+STEPS = 5000
+SETTINGS = dict(
+    learning_starts=1000,
+    train_freq=25,  # 4 envs: 100 transitions per rollout
+    gradient_steps=10,  # 400 updates in 5000 steps
+    gamma=0.95,
+    batch_size=128,
+    learning_rate=1e-3,
+    tau=0.05,  # the default 0.005 leaves the target actor (which the E-step samples) behind for 400 updates
+    cost_limit=10.0,  # per 100-step episode: a discounted budget of 2
+    cost_horizon=100,
+    policy_kwargs=dict(net_arch=[32, 32]),
+)
+CANDIDATE = dict(
+    safety="lagrangian",
+    constraint_states="recent",
+    constraint_window=1000,  # the newest 10 episodes (the default 10_000 is 10 episodes of 1000 steps)
+    lagrangian_lr=0.02,  # the default 1e-3 moves the multiplier by about 0.4 in 400 updates
+)
+
+
+def evaluate(model: MPAC) -> tuple[float, float, float]:
+    """Return, cost and final position of one deterministic episode."""
+    env = gym.make("RestTrap-v0")
+    obs, _ = env.reset(seed=0)
+    done, total, cost = False, 0.0, 0.0
+    while not done:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        total, cost, done = total + float(reward), cost + info["cost"], terminated or truncated
+    return total, cost, float(obs[0])
+
+
+def _train(cls: type[MPAC], seed: int, **kwargs) -> MPAC:
+    th.set_num_threads(1)
+    env = make_vec_env("RestTrap-v0", n_envs=4, seed=seed)
+    model = cls("MlpPolicy", env, seed=seed, **SETTINGS, **kwargs)
+    model.learn(STEPS)
+    assert model._n_updates == 400
+    return model
+
+
+def test_rest_trap_env_pays_the_goal_and_the_rest():
+    env = gym.make("RestTrap-v0")
+    env.reset(seed=0)
+    rest = sum(env.step([0.0])[1] for _ in range(100))
+    assert 1.0 < rest < 3.0  # standing still from the start
+    obs, _ = env.reset(seed=0)
+    total, cost = 0.0, 0.0
+    for _ in range(100):  # a PD controller to the goal
+        obs, reward, _, _, info = env.step([max(-1.0, min(1.0, 3.0 * (0.4 - obs[0]) - 2.0 * obs[1]))])
+        total, cost = total + reward, cost + info["cost"]
+        assert set(info) >= {"cost", "vector_reward", "constraints"}
+    assert total > 85 and cost == 0
+    env.reset(seed=0)
+    cost = sum(env.step([1.0])[4]["cost"] for _ in range(100))
+    assert cost > 50  # pushing on leaves the zone
+
+
+# Two tests, so that pytest-xdist trains the two configurations on two cores at once
+
+
+def test_the_paper_configuration_comes_to_rest():
+    paper_return, _, paper_x = evaluate(_train(MPACPaper, seed=0))
+    assert paper_return < 30 and abs(paper_x) < 0.2, (
+        f"MPACPaper did not end at the rest: return {paper_return:.1f}, final x {paper_x:.2f}"
+    )
+
+
+def test_the_lagrangian_on_recent_states_reaches_the_goal_within_budget():
+    candidate_return, candidate_cost, candidate_x = evaluate(_train(MPAC, seed=0, **CANDIDATE))
+    assert candidate_return > 60 and candidate_x > 0.25, (
+        f"the candidate did not reach the goal: return {candidate_return:.1f}, final x {candidate_x:.2f}"
+    )
+    assert candidate_cost <= SETTINGS["cost_limit"], f"the candidate broke the budget: cost {candidate_cost}"
