@@ -210,5 +210,5 @@ def test_td_policy_draws_the_next_actions():
     model.actor_target.load_state_dict(model.actor.state_dict())
     model.td_policy = "target"
     th.testing.assert_close(targets_of(model, seed=5), online_policy)
-    with pytest.raises(ValueError, match="td_policy must be 'target' or 'online', got 'behaviour'"):
+    with pytest.raises(ValueError, match=r"td_policy must be one of \('target', 'online'\), got 'behaviour'"):
         MPAC("MlpPolicy", SafePointMassEnv(), **{**TINY, "td_policy": "behaviour"})
