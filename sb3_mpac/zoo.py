@@ -173,7 +173,10 @@ def experiment_manager_class() -> type:
             return model
 
         def learn(self, model: BaseAlgorithm) -> None:
-            # The Zoo's learn, continuing the count with -i and remembering a Ctrl-C
+            # The Zoo's learn, continuing the count with -i and remembering a Ctrl-C. (A copy, not a
+            # wrapper of model.learn: an instance attribute would be pickled by saves during training.)
+            from sb3_contrib.common.vec_env import AsyncEval  # (the Zoo depends on sb3-contrib)
+
             kwargs: dict[str, Any] = {"reset_num_timesteps": not self.continue_training}
             if self.log_interval > -1:
                 kwargs["log_interval"] = self.log_interval
@@ -181,7 +184,11 @@ def experiment_manager_class() -> type:
                 kwargs["log_interval"] = None
             if self.callbacks:
                 kwargs["callback"] = self.callbacks
-            self._target_timesteps = model.num_timesteps * self.continue_training + self.n_timesteps
+            if self.algo == "ars" and self.n_envs > 1:  # as the Zoo
+                make_env = [lambda: self.create_envs(n_envs=1, no_log=True) for _ in range(self.n_envs)]
+                kwargs["async_eval"] = AsyncEval(make_env, model.policy)
+            start = model.num_timesteps if self.continue_training else 0
+            self._target_timesteps = start + self.n_timesteps
             try:
                 model.learn(self.n_timesteps, **kwargs)
             except KeyboardInterrupt:

@@ -180,12 +180,11 @@ def main(argv: list[str] | None = None) -> int:
                         f"Removed {manager.save_path}: the run failed before it saved anything there",
                         file=sys.stderr,
                     )
-            if isinstance(e, IncompatibleBufferError):
-                print(f"error: {e}", file=sys.stderr)
-                return 2
-            if isinstance(e, HyperparameterError):  # before training: no traceback, the setting named
+            if isinstance(e, HyperparameterError | IncompatibleBufferError):  # named: no traceback
                 conf = flag_value(new_argv, ("-conf", "--conf-file"))
-                print(f"error: {e} (hyperparameters from {conf} and -params)", file=sys.stderr)
+                named = isinstance(e, HyperparameterError)
+                source = f" (hyperparameters from {conf} and -params)" if named else ""
+                print(f"error: {e}{source}", file=sys.stderr)
                 return 2
             raise
 
