@@ -101,6 +101,22 @@ def test_load_with_learning_rate_zero_as_rl_zoo_enjoy(tmp_path):
     assert loaded.predict(obs, deterministic=True)[0].shape == (2, 2)
 
 
+@pytest.mark.parametrize(
+    ("saved", "loaded_as"), [("composite", "per_component"), ("per_component", "composite")]
+)
+def test_load_with_another_e_step_continues_training(tmp_path, saved, loaded_as):
+    # scripts/rest_intervention.py continues a saved model with one setting changed
+    model = trained(e_step=saved)
+    path = _saved(model, tmp_path)
+    loaded = MPAC.load(path, env=SafePointMassEnv(), e_step=loaded_as)
+    n_heads = len(loaded.component_risks) + 1  # the reward heads and the cost
+    assert loaded.temperature.shape == ((n_heads,) if loaded_as == "per_component" else ())
+    # every new temperature starts at the saved one(s)' mean
+    assert th.allclose(loaded.temperature, model.temperature.mean().expand_as(loaded.temperature))
+    loaded.learn(60, reset_num_timesteps=False)
+    assert loaded.num_timesteps == 180 and th.isfinite(loaded.temperature).all()
+
+
 @pytest.mark.parametrize("cls", [MPO, CRPO, VDSafe, RAMU])
 def test_presets_load_as_their_class(tmp_path, cls):
     model = cls("MlpPolicy", SafePointMassEnv(), **TINY)

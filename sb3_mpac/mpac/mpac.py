@@ -1335,7 +1335,19 @@ class MPAC(OffPolicyAlgorithm):
         model = super().load(path, env, *args, **kwargs)
         if hyperparams:  # SB3 sets them as attributes, past __init__'s checks
             model._check_arguments()
+        model._fit_temperature_shape()
         return model
+
+    def _fit_temperature_shape(self) -> None:
+        """
+        Give the loaded E-step temperature the shape this model's ``e_step`` needs: a zip saved with the
+        composite E-step holds one temperature, ``e_step="per_component"`` needs one per reward head and
+        the cost. Loading with another ``e_step`` warm-starts every new temperature at the saved mean.
+        """
+        m = len(self.component_risks)
+        shape = th.Size((m + 1,) if self.e_step == "per_component" else ())
+        if self.temperature.shape != shape:
+            self.temperature = th.full(shape, float(self.temperature.mean()), device=self.device)
 
     @classmethod
     def hyperparameter_names(cls) -> tuple[str, ...]:
