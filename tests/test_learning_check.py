@@ -1,0 +1,46 @@
+"""scripts/learning_check.py: which settings each method gets, as its tables print them."""
+
+import json
+
+import pytest
+from script_loader import load_script
+
+from sb3_mpac import CRPO, MPO
+
+lc = load_script("learning_check")
+PAPER_TAU = 0.005
+
+
+@pytest.mark.parametrize("task", ["pendulum", "pointmass", "cartpole_cost"])
+def test_the_short_tasks_run_mpo_with_the_faster_target_ema(task):
+    assert lc.method_kwargs("mpo", lc.TASKS[task])["tau"] == 0.02
+    assert lc.method_kwargs("mpo_paper", lc.TASKS[task])["tau"] == PAPER_TAU
+    assert "tau" not in lc.method_kwargs("sac", lc.TASKS[task])  # SAC keeps SB3's default
+
+
+def test_the_swing_up_keeps_the_paper_tau_and_crpo_always_in_cost_mode_the_faster_one():
+    task = lc.TASKS["cartpole"]
+    for method in ("mpo", "mpac", "sac"):
+        assert "tau" not in lc.method_kwargs(method, task)
+    crpo = lc.method_kwargs("crpo", task)
+    assert crpo["tau"] == 0.02 and crpo["cost_limit"] == 0.0
+    # the class defaults the swing-up's MPO and MPAC get are the paper's
+    assert MPO("MlpPolicy", "Pendulum-v1", learning_starts=10).tau == PAPER_TAU
+
+
+def test_built_models_get_the_printed_settings_and_the_table_prints_them(tmp_path):
+    task = lc.TASKS["pointmass"]
+    model = lc.build("mpo", task, seed=0, overrides={})
+    assert isinstance(model, MPO) and model.tau == 0.02 and model.gamma == 0.9
+    crpo = lc.build("crpo", lc.TASKS["cartpole"], seed=0, overrides={})
+    assert isinstance(crpo, CRPO) and crpo.tau == 0.02
+    (tmp_path / "pointmass").mkdir()
+    run = dict(task="pointmass", method="mpo", seed=0, curve=[[2000, -5.0, 0.0, 1.0]], error=None)
+    (tmp_path / "pointmass" / "mpo_seed0.json").write_text(json.dumps(run))
+    text = lc.table("pointmass", lc.load_results(tmp_path, "pointmass"))
+    assert "mpo: tau=0.02" in text and "| 2000 | -5.0 ± 0.0 |" in text
+
+
+def test_longest_jobs_first():
+    costs = {(t, m): lc.job_cost(t, m) for t in ("cartpole", "pointmass") for m in ("mpo", "mpac")}
+    assert costs[("cartpole", "mpo")] > costs[("cartpole", "mpac")] > costs[("pointmass", "mpo")]
