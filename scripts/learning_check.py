@@ -479,6 +479,11 @@ def main() -> None:
     parser.add_argument(
         "--normalize", action="store_true", help="observations through SB3's VecNormalize, for every method"
     )
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="print the tables and targets of the runs there, run nothing",
+    )
     args = parser.parse_args()
     task_names = args.tasks.split(",")
     unknown = sorted(set(task_names) - set(TASKS))
@@ -499,6 +504,9 @@ def main() -> None:
                     settings = {} if method == "sac" else overrides
                     jobs.append((task_name, method, seed, settings, args.normalize, str(path)))
     jobs.sort(key=lambda job: -job_cost(job[0], job[1]))  # the longest first: no long tail at the end
+    if args.report_only:
+        print(f"{len(jobs)} jobs not run (--report-only)")
+        jobs = []
     print(f"{len(jobs)} jobs to run ({args.jobs} at a time); results in {out}/", flush=True)
     start = time.time()
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:

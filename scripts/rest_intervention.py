@@ -44,6 +44,10 @@ ARMS: dict[str, tuple[str, dict[str, Any]]] = {
         {"weighting": "fixed", "fixed_weights": [0.0, 0.0, 1.0]},
     ),
     "fixed_equal": ("weighting='fixed': equal weights instead of influence", {"weighting": "fixed"}),
+    "normalized": (
+        "influence_normalize=True: influences divided by their sum (at the rest: weight off smooth_centered)",
+        {"influence_normalize": True},
+    ),
 }
 
 

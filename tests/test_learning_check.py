@@ -44,3 +44,26 @@ def test_built_models_get_the_printed_settings_and_the_table_prints_them(tmp_pat
 def test_longest_jobs_first():
     costs = {(t, m): lc.job_cost(t, m) for t in ("cartpole", "pointmass") for m in ("mpo", "mpac")}
     assert costs[("cartpole", "mpo")] > costs[("cartpole", "mpac")] > costs[("pointmass", "mpo")]
+
+
+def test_report_only_prints_what_is_there_and_runs_nothing(tmp_path, monkeypatch, capsys):
+    (tmp_path / "pendulum").mkdir()
+    run = dict(task="pendulum", method="mpo", seed=0, curve=[[10_000, -150.0, 0.0, 1.0]], error=None)
+    run |= dict(cost_estimate_max=0.0, cost_estimate_bound=100.0)
+    (tmp_path / "pendulum" / "mpo_seed0.json").write_text(json.dumps(run))
+    argv = [
+        "learning_check.py",
+        "--tasks",
+        "pendulum",
+        "-o",
+        str(tmp_path),
+        "--report-only",
+        "--seeds",
+        "0,1",
+    ]
+    monkeypatch.setattr("sys.argv", argv)
+    lc.main()
+    text = capsys.readouterr().out
+    assert "3 jobs not run (--report-only)" in text  # SAC seeds 0-1 and MPO seed 1
+    assert "[PASS] Pendulum: MPO >= -200 by 10k steps, every seed: [-150.0]" in text
+    assert sorted(p.name for p in (tmp_path / "pendulum").iterdir()) == ["mpo_seed0.json"]
