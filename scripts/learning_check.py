@@ -302,6 +302,15 @@ def value_at(run: dict, step: int, column: int = 1) -> float | None:
     return None
 
 
+#: The seeds a target is judged on (fewer: "not run")
+SEEDS = 3
+
+
+def judged(ok: bool, runs: list[dict]) -> bool | None:
+    """A per-seed target's verdict: None until all :data:`SEEDS` seeds have run."""
+    return ok if len(runs) >= SEEDS else None
+
+
 def targets(out: Path) -> list[tuple[str, bool | None, str]]:
     """The issue's targets: (description, passed (None: not run), what was measured)."""
     checks: list[tuple[str, bool | None, str]] = []
@@ -312,10 +321,10 @@ def targets(out: Path) -> list[tuple[str, bool | None, str]]:
     mpo = runs("pendulum", "mpo")
     values = [value_at(r, 10_000) for r in mpo]
     ok = bool(mpo) and all(v is not None and v >= -200 for v in values)
-    checks.append(("Pendulum: MPO >= -200 by 10k steps, every seed", ok if mpo else None, f"{values}"))
+    checks.append(("Pendulum: MPO >= -200 by 10k steps, every seed", judged(ok, mpo), f"{values}"))
 
     mpo, sac = runs("pointmass", "mpo"), runs("pointmass", "sac")
-    if mpo and sac:
+    if len(mpo) >= SEEDS and len(sac) >= SEEDS:
         sac_final = float(np.mean([r["curve"][-1][1] for r in sac]))
         finals = [r["curve"][-1][1] for r in mpo]
         worst_late = [min((p[1] for p in r["curve"] if p[0] > 4_000), default=float("nan")) for r in mpo]
@@ -329,9 +338,7 @@ def targets(out: Path) -> list[tuple[str, bool | None, str]]:
     mpo = runs("cartpole_cost", "mpo")
     values = [None if value_at(r, 20_000) is None else -value_at(r, 20_000) for r in mpo]
     ok = bool(mpo) and all(v is not None and v <= 10 for v in values)
-    checks.append(
-        ("Cartpole reward=-cost: MPO cost <= 10 by 20k, every seed", ok if mpo else None, f"{values}")
-    )
+    checks.append(("Cartpole reward=-cost: MPO cost <= 10 by 20k, every seed", judged(ok, mpo), f"{values}"))
 
     crpo = runs("cartpole", "crpo")
     values = [value_at(r, 30_000, column=2) for r in crpo]
@@ -339,7 +346,7 @@ def targets(out: Path) -> list[tuple[str, bool | None, str]]:
     checks.append(
         (
             "Cartpole: CRPO (cost_limit 0) episode cost <= 50 by 30k, every seed",
-            ok if crpo else None,
+            judged(ok, crpo),
             f"{values}",
         )
     )

@@ -48,22 +48,26 @@ def test_longest_jobs_first():
 
 def test_report_only_prints_what_is_there_and_runs_nothing(tmp_path, monkeypatch, capsys):
     (tmp_path / "pendulum").mkdir()
-    run = dict(task="pendulum", method="mpo", seed=0, curve=[[10_000, -150.0, 0.0, 1.0]], error=None)
-    run |= dict(cost_estimate_max=0.0, cost_estimate_bound=100.0)
-    (tmp_path / "pendulum" / "mpo_seed0.json").write_text(json.dumps(run))
-    argv = [
-        "learning_check.py",
-        "--tasks",
-        "pendulum",
-        "-o",
-        str(tmp_path),
-        "--report-only",
-        "--seeds",
-        "0,1",
-    ]
-    monkeypatch.setattr("sys.argv", argv)
-    lc.main()
-    text = capsys.readouterr().out
-    assert "3 jobs not run (--report-only)" in text  # SAC seeds 0-1 and MPO seed 1
-    assert "[PASS] Pendulum: MPO >= -200 by 10k steps, every seed: [-150.0]" in text
+
+    def write(seed: int, value: float) -> None:
+        run = dict(task="pendulum", method="mpo", seed=seed, curve=[[10_000, value, 0.0, 1.0]], error=None)
+        run |= dict(cost_estimate_max=0.0, cost_estimate_bound=100.0)
+        (tmp_path / "pendulum" / f"mpo_seed{seed}.json").write_text(json.dumps(run))
+
+    def report() -> str:
+        argv = ["learning_check.py", "--tasks", "pendulum", "-o", str(tmp_path), "--report-only"]
+        monkeypatch.setattr("sys.argv", argv)
+        lc.main()
+        return capsys.readouterr().out
+
+    write(0, -150.0)
+    text = report()
+    assert "5 jobs not run (--report-only)" in text  # SAC seeds 0-2 and MPO seeds 1-2
+    # a per-seed target is judged only once every seed has run
+    assert "[not run] Pendulum: MPO >= -200 by 10k steps, every seed: [-150.0]" in text
     assert sorted(p.name for p in (tmp_path / "pendulum").iterdir()) == ["mpo_seed0.json"]
+    write(1, -120.0)
+    write(2, -250.0)
+    assert "[FAIL] Pendulum: MPO >= -200 by 10k steps, every seed: [-150.0, -120.0, -250.0]" in report()
+    write(2, -110.0)
+    assert "[PASS] Pendulum" in report()
