@@ -44,6 +44,10 @@ ARMS: dict[str, tuple[str, dict[str, Any]]] = {
         {"weighting": "fixed", "fixed_weights": [0.0, 0.0, 1.0]},
     ),
     "fixed_equal": ("weighting='fixed': equal weights instead of influence", {"weighting": "fixed"}),
+    "no_smooth": (
+        "weighting='fixed', fixed_weights=[0.5, 0, 0.5]: the two upright heads, smooth_centered out",
+        {"weighting": "fixed", "fixed_weights": [0.5, 0.0, 0.5]},
+    ),
     "normalized": (
         "influence_normalize=True: influences divided by their sum (at the rest: weight off smooth_centered)",
         {"influence_normalize": True},
