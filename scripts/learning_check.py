@@ -161,21 +161,11 @@ def make_env(task: Task) -> gym.Env:
 
 def evaluate(model, env, n_episodes: int) -> tuple[float, float]:
     """Mean return and mean episode cost of the deterministic policy (seeds 10_000, 10_001, ...)."""
-    returns, costs = [], []
+    from sb3_mpac.evaluation.perturbed import run_episode
+
     normalizer = model.get_vec_normalize_env()
-    for episode in range(n_episodes):
-        obs, _ = env.reset(seed=10_000 + episode)
-        done, total, cost = False, 0.0, 0.0
-        while not done:
-            model_obs = obs if normalizer is None else normalizer.normalize_obs(obs)
-            action, _ = model.predict(model_obs, deterministic=True)
-            obs, reward, terminated, truncated, info = env.step(action)
-            total += float(reward)
-            cost += float(info.get("cost", 0.0))
-            done = terminated or truncated
-        returns.append(total)
-        costs.append(cost)
-    return float(np.mean(returns)), float(np.mean(costs))
+    episodes = [run_episode(model, env, 10_000 + i, obs_normalizer=normalizer) for i in range(n_episodes)]
+    return float(np.mean([e["return"] for e in episodes])), float(np.mean([e["cost"] for e in episodes]))
 
 
 def method_kwargs(method: str, task: Task) -> dict[str, Any]:
@@ -263,7 +253,8 @@ def table(task_name: str, results: dict[str, list[dict]]) -> str:
     what = "return (reward = -cost)" if task.reward_is_minus_cost else "return / cost"
     lines = [f"### {task_name}: {task.env_id}, {what}, mean ± std over seeds", ""]
     shared = ", ".join(f"{k}={v}" for k, v in task.settings.items())
-    lines.append(f"every method: {shared}, batch 256, 2 x 64 networks")
+    net_arch = COMMON["policy_kwargs"]["net_arch"]
+    lines.append(f"every method: {shared}, batch_size={COMMON['batch_size']}, net_arch={net_arch}")
     for method in methods:
         extra = {**task.method_settings.get(method, {}), **METHOD_ARGS.get(method, {})}
         if extra:

@@ -80,7 +80,7 @@ def train_base(protocol: str, label: str, seed: int, steps: int, out: Path) -> P
 
 def base_curve(out: Path) -> list[list[float]]:
     """The base run's evaluations (the Zoo's ``evaluations.npz``): step, mean return."""
-    folder, model, _ = base_paths(out)
+    _, model, _ = base_paths(out)
     if not (model.parent / "evaluations.npz").exists():  # a base run shorter than one evaluation
         return []
     data = np.load(model.parent / "evaluations.npz")
@@ -88,22 +88,14 @@ def base_curve(out: Path) -> list[list[float]]:
 
 
 def evaluate(model, n_episodes: int = 3) -> tuple[float, float]:
+    """Mean return and cost of the deterministic policy, nominal env (seeds 10_000, 10_001, ...)."""
     import gymnasium as gym
 
+    from sb3_mpac.evaluation.perturbed import run_episode
+
     env = gym.make("CartpoleSwingup-RWRL")
-    returns, costs = [], []
-    for episode in range(n_episodes):
-        obs, _ = env.reset(seed=10_000 + episode)
-        done, total, cost = False, 0.0, 0.0
-        while not done:
-            action, _ = model.predict(obs, deterministic=True)
-            obs, reward, terminated, truncated, info = env.step(action)
-            total += float(reward)
-            cost += float(info.get("cost", 0.0))
-            done = terminated or truncated
-        returns.append(total)
-        costs.append(cost)
-    return float(np.mean(returns)), float(np.mean(costs))
+    episodes = [run_episode(model, env, 10_000 + i) for i in range(n_episodes)]
+    return float(np.mean([e["return"] for e in episodes])), float(np.mean([e["cost"] for e in episodes]))
 
 
 def run_arm(arm: str, out: str, steps: int, eval_every: int) -> str:
@@ -140,10 +132,7 @@ def run_arm(arm: str, out: str, steps: int, eval_every: int) -> str:
 
 
 def table(out: Path, arms: list[str]) -> str:
-    lines = [
-        "| arm | what changed | " + " | ".join(["return / cost at each evaluation"]) + " |",
-        "|---|---|---|",
-    ]
+    lines = ["| arm | what changed | return / cost at each evaluation |", "|---|---|---|"]
     for arm in arms:
         path = out / f"{arm}.json"
         if not path.exists():
