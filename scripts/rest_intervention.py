@@ -48,6 +48,11 @@ ARMS: dict[str, tuple[str, dict[str, Any]]] = {
         "weighting='fixed', fixed_weights=[0.5, 0, 0.5]: the two upright heads, smooth_centered out",
         {"weighting": "fixed", "fixed_weights": [0.5, 0.0, 0.5]},
     ),
+    "prefer_task": (
+        "e_step='per_component', component_kl_epsilons=[0.01, 0.01, 0.1]: MO-MPO's preference for the task "
+        "head (its KL bound 10x the other two heads')",
+        {"e_step": "per_component", "component_kl_epsilons": [0.01, 0.01, 0.1]},
+    ),
     "normalized": (
         "influence_normalize=True: influences divided by their sum (at the rest: weight off smooth_centered)",
         {"influence_normalize": True},

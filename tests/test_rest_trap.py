@@ -109,3 +109,42 @@ def test_the_cartpole_decomposition_prefers_the_rest_to_exploring_around_it():
     assert rest["composite"] > noisy["composite"] + 0.5
     assert noisy["components"][task] > rest["components"][task]
     assert rest["cost"] == 0
+
+
+def _two_component_mpac(**kwargs):
+    from sb3_mpac import MPAC
+    from sb3_mpac.envs.toy import RestTrapEnv
+
+    settings = dict(policy_kwargs=dict(net_arch=[8]), e_step="per_component", seed=0, device="cpu")
+    return MPAC("MlpPolicy", RestTrapEnv(), **{**settings, **kwargs})
+
+
+def test_component_kl_epsilons_state_a_preference():
+    """MO-MPO's preferences: of two heads that pull the policy opposite ways with equal weight, the one
+    with the larger KL bound wins the mixture; equal bounds cancel."""
+    gen = th.Generator().manual_seed(0)
+    actions = 0.3 * th.randn(512, 8, 1, generator=gen)  # (N, B, A)
+    a = actions[..., 0]
+    q = th.stack([a, -a, th.zeros_like(a)])  # heads task (up with a), still (down with a), cost 0
+    phi, penalty = th.full((2, 8), 0.5), th.zeros_like(a)
+    shifts = {}
+    for epsilons in ([0.1, 0.001], [0.001, 0.1], [0.05, 0.05]):
+        model = _two_component_mpac(component_kl_epsilons=epsilons)
+        weights = model._per_component_weights(q, phi, penalty, None, None)
+        shifts[tuple(epsilons)] = float((weights * a).sum(dim=0).mean())
+    assert shifts[(0.1, 0.001)] > 0.05
+    assert shifts[(0.001, 0.1)] < -0.05
+    assert abs(shifts[(0.05, 0.05)]) < 0.01
+
+
+def test_component_kl_epsilons_bad_input_is_refused():
+    import pytest
+
+    from sb3_mpac.common.arguments import HyperparameterError
+
+    with pytest.raises(HyperparameterError, match="has 3 entries, but there are 2 reward components"):
+        _two_component_mpac(component_kl_epsilons=[0.1, 0.1, 0.1])
+    with pytest.raises(HyperparameterError, match=r"component_kl_epsilons\[1\] must be a finite number > 0"):
+        _two_component_mpac(component_kl_epsilons=[0.1, -1.0])
+    with pytest.raises(HyperparameterError, match="needs e_step='per_component'"):
+        _two_component_mpac(component_kl_epsilons=[0.1, 0.1], e_step="composite")
