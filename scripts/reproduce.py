@@ -92,6 +92,10 @@ from sb3_mpac.protocol import JOB_LOG_START, Protocol, ProtocolJob, load_protoco
 SCRIPTS = Path(__file__).resolve().parent
 EPISODES, REPORT, STAGING, LOCK = "episodes", "report", ".staging", ".reproduce.lock"
 TRAINED_MARKER = "trained.json"
+#: the packages whose versions each job's settings file records
+RECORDED_PACKAGES = (
+    *("sb3_mpac", "torch", "numpy", "stable_baselines3", "rl_zoo3", "gymnasium", "dm_control", "mujoco"),
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -256,23 +260,57 @@ def _write_atomic(path: Path, text: str) -> None:
 
 
 # --------------------------------------------------------------------------- inside a job's process
-def _versions() -> dict[str, str | None]:
+def _versions() -> dict[str, Any]:
+    """
+    What the numbers depend on beyond the settings: package versions, the commit (and whether the
+    working tree had uncommitted changes), the CPU and the kernels torch picks for it. Floating-point
+    results differ in their last bits across CPUs and library versions, and a training run amplifies
+    such differences, so a single seed's curve is comparable across runs only where these agree.
+    """
     from importlib.metadata import PackageNotFoundError, version
 
-    out: dict[str, str | None] = {"python": sys.version.split()[0]}
-    for name in ("sb3_mpac", "torch", "stable_baselines3", "rl_zoo3", "gymnasium", "dm_control", "mujoco"):
+    import torch as th
+
+    out: dict[str, Any] = {"python": sys.version.split()[0]}
+    for name in RECORDED_PACKAGES:
         try:
             out[name] = version(name)
         except PackageNotFoundError:
             out[name] = None
+    out["cpu"] = _cpu_model()
+    out["torch_cpu_capability"] = th.backends.cpu.get_cpu_capability()
+    out["git_commit"] = _git("rev-parse", "HEAD")
+    status = _git("status", "--porcelain", "--untracked-files=no")
+    out["git_dirty"] = None if status is None else bool(status)
+    return out
+
+
+def _git(*args: str) -> str | None:
     try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=SCRIPTS, capture_output=True, text=True, timeout=10, check=True
+        return subprocess.run(
+            ["git", *args], cwd=SCRIPTS, capture_output=True, text=True, timeout=10, check=True
         ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
-        commit = None
-    out["git_commit"] = commit
-    return out
+        return None
+
+
+def _cpu_model() -> str | None:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    import platform
+
+    return platform.processor() or None
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
 
 
 def _trained_model(job: ProtocolJob, files: JobFiles) -> str | None:
@@ -330,13 +368,14 @@ def run_job_here(spec: dict[str, Any]) -> int:
         if files.train_dir.exists():
             print(f"[reproduce] {job.name}: removing the leftovers of an unfinished run in {files.train_dir}")
             shutil.rmtree(files.train_dir)
-        start = time.time()
+        start, train_versions = time.time(), _versions()  # the code as training starts
         rc = load_script(SCRIPTS / "train.py").main(train_argv)
         if rc:
             return rc
         seconds["train"] = time.time() - start
         model = _trained_model_path(job, files)
         marker = {"train": job.train_settings(), "model": model, "seconds": seconds["train"]}
+        marker["versions"] = train_versions
         _write_atomic(files.train_dir / TRAINED_MARKER, json.dumps(marker, indent=1) + "\n")
     shutil.rmtree(files.staging, ignore_errors=True)
     eval_argv = job.eval_argv(files.train_dir, files.staging)
@@ -362,7 +401,9 @@ def run_job_here(spec: dict[str, Any]) -> int:
         },
         "seconds": seconds,
         "finished": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "versions": _versions(),
+        "versions": _versions(),  # at evaluation
+        # at the start of training (absent for a model trained before this was recorded)
+        "train_versions": _read_json(files.train_dir / TRAINED_MARKER).get("versions"),
     }
     _write_atomic(files.settings, json.dumps(settings, indent=1) + "\n")
     with open(staged, "rb+") as f:

@@ -335,7 +335,11 @@ def test_two_job_protocol_end_to_end_rerun_and_refusals(tmp_path, capsys, monkey
     assert settings["max_episode_steps"] == 10 and settings["episodes"] == 3
     assert settings["job"]["hyperparams"]["weighting"] == "fixed" and settings["job"]["n_timesteps"] == 200
     assert settings["commands"]["train"].startswith("python scripts/train.py --algo mpac")
-    assert settings["versions"]["torch"]
+    assert settings["versions"]["torch"] and settings["versions"]["numpy"]
+    # what training ran on, recorded as it started: the CPU and torch's kernels for it too
+    train_versions = settings["train_versions"]
+    assert train_versions["torch_cpu_capability"] and train_versions["git_dirty"] in (True, False, None)
+    assert set(train_versions) == set(settings["versions"])
     assert (
         settings["zoo_hyperparams"]["weighting"] == "fixed" and settings["zoo_hyperparams"]["gamma"] == 0.99
     )
