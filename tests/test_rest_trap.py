@@ -128,13 +128,16 @@ def test_component_kl_epsilons_state_a_preference():
     q = th.stack([a, -a, th.zeros_like(a)])  # heads task (up with a), still (down with a), cost 0
     phi, penalty = th.full((2, 8), 0.5), th.zeros_like(a)
     shifts = {}
-    for epsilons in ([0.1, 0.001], [0.001, 0.1], [0.05, 0.05]):
+    for epsilons in ([0.1, 0.001], [0.001, 0.1], [0.05, 0.05], {"still": 0.001}):
         model = _two_component_mpac(component_kl_epsilons=epsilons)
         weights = model._per_component_weights(q, phi, penalty, None, None)
-        shifts[tuple(epsilons)] = float((weights * a).sum(dim=0).mean())
+        key = tuple(epsilons) if isinstance(epsilons, list) else "dict"
+        shifts[key] = float((weights * a).sum(dim=0).mean())
     assert shifts[(0.1, 0.001)] > 0.05
     assert shifts[(0.001, 0.1)] < -0.05
     assert abs(shifts[(0.05, 0.05)]) < 0.01
+    # a dict names the components it changes; the others keep kl_epsilon (0.1): as [0.1, 0.001]
+    assert shifts["dict"] == shifts[(0.1, 0.001)]
 
 
 def test_component_kl_epsilons_bad_input_is_refused():
@@ -144,7 +147,11 @@ def test_component_kl_epsilons_bad_input_is_refused():
 
     with pytest.raises(HyperparameterError, match="has 3 entries, but there are 2 reward components"):
         _two_component_mpac(component_kl_epsilons=[0.1, 0.1, 0.1])
-    with pytest.raises(HyperparameterError, match=r"component_kl_epsilons\[1\] must be a finite number > 0"):
+    with pytest.raises(HyperparameterError, match=r"kl_epsilons\['still'\] must be a finite number > 0"):
         _two_component_mpac(component_kl_epsilons=[0.1, -1.0])
+    with pytest.raises(HyperparameterError, match=r"names \['stil'\], which are not reward comp"):
+        _two_component_mpac(component_kl_epsilons={"stil": 0.01})
+    with pytest.raises(HyperparameterError, match="must be a list .* or a dict"):
+        _two_component_mpac(component_kl_epsilons=0.01)
     with pytest.raises(HyperparameterError, match="needs e_step='per_component'"):
         _two_component_mpac(component_kl_epsilons=[0.1, 0.1], e_step="composite")

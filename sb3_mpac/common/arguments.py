@@ -16,7 +16,7 @@ from __future__ import annotations
 import difflib
 import functools
 import inspect
-from collections.abc import Callable, Collection, Iterable, Mapping
+from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -150,3 +150,43 @@ def require_choice(name: str, value: Any, choices: Collection[Any]) -> None:
     )
     hint = f"; did you mean {guess!r}?" if guess else ""
     raise HyperparameterError(f"{name} must be one of {tuple(choices)}, got {value!r}{hint}")
+
+
+def per_component(name: str, spec: Any, components: Sequence[str], default: float) -> tuple[float, ...]:
+    """
+    One positive number per reward component from ``spec``: ``None`` (``default`` for all), a list with
+    one entry per component, or a dict from component names to values (the others get ``default``).
+    A wrong length, an unknown component name (with the valid ones) or a value that is not a positive
+    finite number is a :class:`HyperparameterError`.
+
+    :param name: the hyperparameter's name, for the messages
+    :param spec: what the user gave
+    :param components: the reward components' names, in order
+    :param default: the value of every component ``spec`` leaves out
+    """
+    m = len(components)
+    if spec is None:
+        values = [default] * m
+    elif isinstance(spec, Mapping):
+        unknown = [key for key in spec if key not in components]
+        if unknown:
+            raise HyperparameterError(
+                f"{name}={dict(spec)!r} names {unknown!r}, which are not reward components; "
+                f"valid: {list(components)!r}"
+            )
+        values = [spec.get(component, default) for component in components]
+    elif isinstance(spec, list | tuple):
+        if len(spec) != m:
+            raise HyperparameterError(
+                f"{name}={list(spec)!r} has {len(spec)} entries, but there are {m} reward components "
+                f"{list(components)!r}: give one per component, or a dict from names to values"
+            )
+        values = list(spec)
+    else:
+        raise HyperparameterError(
+            f"{name} must be a list (one number per reward component) or a dict from component names "
+            f"to numbers, got {spec!r}"
+        )
+    for component, value in zip(components, values, strict=True):
+        require_number(f"{name}[{component!r}]", value)
+    return tuple(float(v) for v in values)

@@ -22,6 +22,7 @@ from sb3_mpac.common.arguments import (
     check_names,
     checked_keywords,
     keyword_names,
+    per_component,
     require_bool,
     require_choice,
     require_int,
@@ -269,8 +270,9 @@ class MPAC(OffPolicyAlgorithm):
         weighted by phi, whatever the scale or curvature of its Q. With CRPO the cost mode's E-step
         is the cost's own; with the Lagrangian the M-step fits ``(reward mixture + lambda q_cost) /
         (1 + lambda)``, so lambda is the weight of the cost's improved distribution
-    :param component_kl_epsilons: With ``e_step="per_component"``, one E-step KL bound per reward
-        component instead of ``kl_epsilon`` for all (the cost's E-step keeps ``kl_epsilon``). In MO-MPO
+    :param component_kl_epsilons: With ``e_step="per_component"``, the E-step KL bound of each reward
+        component instead of ``kl_epsilon`` for all: a list (one per component) or a dict from component
+        names to bounds (the others keep ``kl_epsilon``; so does the cost's E-step). In MO-MPO
         the relative sizes of these bounds are how a user states preferences between objectives: a
         component with a smaller bound moves the policy less per update, whatever the scale of its Q
         (Abdolmaleki et al. 2020, Sec. 4). ``None``: ``kl_epsilon`` for every component
@@ -387,7 +389,7 @@ class MPAC(OffPolicyAlgorithm):
         influence_iters: int = 1,
         influence_normalize: bool = False,
         e_step: str = "composite",
-        component_kl_epsilons: list[float] | None = None,
+        component_kl_epsilons: list[float] | dict[str, float] | None = None,
         constraint_states: str = "replay",
         constraint_window: int = 10_000,
         safety: str | None = "crpo",
@@ -559,19 +561,11 @@ class MPAC(OffPolicyAlgorithm):
         require_choice("e_step", self.e_step, E_STEPS)
         require_choice("weighting", self.weighting, WEIGHTINGS)
         require_choice("constraint_states", self.constraint_states, CONSTRAINT_STATES)
-        if self.component_kl_epsilons is not None:
-            if self.e_step != "per_component":
-                raise HyperparameterError(
-                    f"component_kl_epsilons={self.component_kl_epsilons!r} needs e_step='per_component', "
-                    f"got {self.e_step!r}"
-                )
-            if not isinstance(self.component_kl_epsilons, list | tuple):
-                raise HyperparameterError(
-                    f"component_kl_epsilons must be a list of numbers, one per reward component, got "
-                    f"{self.component_kl_epsilons!r}"
-                )
-            for i, value in enumerate(self.component_kl_epsilons):
-                require_number(f"component_kl_epsilons[{i}]", value)
+        if self.component_kl_epsilons is not None and self.e_step != "per_component":
+            raise HyperparameterError(
+                f"component_kl_epsilons={self.component_kl_epsilons!r} needs e_step='per_component', "
+                f"got {self.e_step!r}"
+            )
         if self.fixed_weights is not None and self.weighting != "fixed":
             raise HyperparameterError(
                 f"fixed_weights={self.fixed_weights!r} needs weighting='fixed', got {self.weighting!r}"
@@ -634,12 +628,10 @@ class MPAC(OffPolicyAlgorithm):
             # Only possible when the model was created without an env and without a saved state
             raise ValueError("MPAC needs an env (or a saved model) to know its reward components")
         m = len(self.component_risks)
-        epsilons = self.component_kl_epsilons
-        if epsilons is not None and len(epsilons) != m:
-            raise HyperparameterError(
-                f"component_kl_epsilons={list(epsilons)!r} has {len(epsilons)} entries, but there are {m} "
-                f"reward components {self.component_names!r}: give one KL bound per component"
-            )
+        # The per-component E-steps' KL bounds (checked here, where the components' names are known)
+        self._component_epsilons = per_component(
+            "component_kl_epsilons", self.component_kl_epsilons, self.component_names, self.kl_epsilon
+        )
         buffer_class = self.replay_buffer_class
         if buffer_class is None or not issubclass(buffer_class, MultiObjectiveReplayBuffer):
             raise ValueError(
@@ -1177,10 +1169,9 @@ class MPAC(OffPolicyAlgorithm):
         """
         objectives = th.cat([q[:-1], -q[-1:]], dim=0)  # (m + 1, N, B): rewards up, cost down
         n_obj = objectives.shape[0]
-        epsilons = self.component_kl_epsilons or (self.kl_epsilon,) * (n_obj - 1)
         temperatures = solve_temperatures(
             th.cat([objectives, penalty.unsqueeze(0)]),
-            (*epsilons, self.kl_epsilon, self.action_penalty_epsilon),
+            (*self._component_epsilons, self.kl_epsilon, self.action_penalty_epsilon),
             th.cat([self.temperature, self.temperature_penalty.view(1)]),
         )
         self.temperature.copy_(temperatures[:n_obj])
