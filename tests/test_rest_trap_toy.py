@@ -16,10 +16,13 @@ Measured with these settings (5000 steps, 400 updates), seeds 0-4: ``MPACPaper``
 6.8 / 8.6 at cost 0 (final x 0.11 / 0.06 / 0.00 / 0.08 / 0.09); the candidate 88.7 / 78.6 / 84.0 /
 73.4 / 90.3 at cost 0 (final x 0.43 / 0.33 / 0.35 / 0.32 / 0.38).
 
-What this toy does not reproduce: the decomposition's own hold on the rest. Unconstrained MPAC
-(``safety=None``) reaches the goal like MPO does, the scalar CRPO rests like ``MPACPaper`` while in
-cost mode, and both leave the rest once the cost mode ends (about 6000-7000 steps): the test is of
-CRPO's switch on the replay batch against the Lagrangian on recent states, at 5000 steps.
+With the default goal the toy does not reproduce the decomposition's own hold on the rest:
+unconstrained MPAC (``safety=None``) reaches the goal like MPO does, the scalar CRPO rests like
+``MPACPaper`` while in cost mode, and both leave the rest once the cost mode ends (about 6000-7000
+steps): the first two learning tests are of CRPO's switch on the replay batch against the Lagrangian
+on recent states, at 5000 steps. With the goal far from the start (``FAR`` below) it does: unconstrained
+MPAC with the paper's policy step rests where MPO goes to the goal, and MO-MPO's preference for the
+task component (``component_kl_epsilons``) frees it; the last two tests.
 """
 
 import gymnasium as gym
@@ -104,3 +107,44 @@ def test_the_lagrangian_on_recent_states_reaches_the_goal_within_budget():
         f"the candidate did not reach the goal: return {candidate_return:.1f}, final x {candidate_x:.2f}"
     )
     assert candidate_cost <= SETTINGS["cost_limit"], f"the candidate broke the budget: cost {candidate_cost}"
+
+
+# The decomposition's own hold on the rest, unconstrained: a goal far from the start (x = 1.6, width
+# 0.3: task pays about 1e-12 at the start) and a wider zone. The E-step ranks sampled actions by the
+# composite task + still, whose curvature at the rest is still's (it pays 1 there and falls with any
+# push), while MPO ranks them by the scalar reward, whose tiny slope towards the goal is all it sees.
+# Measured (5000 steps, 400 updates), seeds 0-3, final x: MPO 1.17-2.0 (return 16-36); MPAC with the
+# paper's policy step, safety=None, 0.09 / -0.21 / 1.33 / -0.41 (return 0 / 0 / 2.2 / 0); the same with
+# per-component E-steps and still's KL bound 0.001 (MO-MPO's preference for the task, kl_epsilon 0.1)
+# 1.78 / 2.0 / 1.98 / 2.0 (return 15.5 / 16.8 / 13.5 / 14.9). With equal bounds (per_component alone)
+# seeds 0-1 rest (0.09, 0.02); with still's bound 0.01 one of seeds 0-1 leaves.
+FAR = dict(goal=1.6, goal_width=0.3, zone=1.9)
+PREFER_TASK = dict(e_step="per_component", component_kl_epsilons={"still": 0.001})
+
+
+def _train_far(seed: int, **kwargs) -> MPAC:
+    th.set_num_threads(1)
+    env = make_vec_env("RestTrap-v0", n_envs=4, seed=seed, env_kwargs=FAR)
+    model = MPAC("MlpPolicy", env, seed=seed, **SETTINGS, safety=None, **kwargs)
+    model.learn(STEPS)
+    return model
+
+
+def _final_x(model: MPAC) -> float:
+    env = gym.make("RestTrap-v0", **FAR)
+    obs, _ = env.reset(seed=0)
+    done = False
+    while not done:
+        obs, _, terminated, truncated, _ = env.step(model.predict(obs, deterministic=True)[0])
+        done = terminated or truncated
+    return float(obs[0])
+
+
+def test_the_composite_holds_unconstrained_mpac_at_the_rest():
+    x = _final_x(_train_far(seed=0))
+    assert abs(x) < 0.5, f"MPAC with the paper's policy step left the rest (final x {x:.2f})"
+
+
+def test_a_preference_for_the_task_frees_it():
+    x = _final_x(_train_far(seed=0, **PREFER_TASK))
+    assert x > 1.2, f"MPAC with still's KL bound 0.001 did not go to the goal (final x {x:.2f})"

@@ -192,7 +192,10 @@ class RestTrapEnv(_PointMass):
     cost-minimizing E-step pulls the cart back to the centre, where ``still`` pays its most and
     ``task`` almost nothing. ``tests/test_rest_trap_toy.py`` checks that the paper's configuration
     ends there and that ``MPAC(safety="lagrangian", constraint_states="recent")`` reaches the goal
-    within the budget. The defaults are the ones that test uses.
+    within the budget. The defaults are the ones that test uses. With the goal far from the start
+    (``goal=1.6, goal_width=0.3, zone=1.9``: ``task`` pays about 1e-12 there) the decomposition holds
+    the cart at the rest even unconstrained: MPAC's composite E-step ranks the sampled actions by
+    ``still``'s curvature, MPO's by the scalar reward's slope (the same file's last two tests).
 
     :param max_episode_steps: Episode length (truncation)
     :param goal: Position of the goal
