@@ -198,20 +198,19 @@ def run_job(
 ) -> str:
     import torch as th
 
+    from sb3_mpac.common.train_log import on_train_block
+
     th.set_num_threads(1)
     task = TASKS[task_name]
     model = build(method, task, seed, overrides, normalize)
     watch = {"cost_estimate_max": float("-inf")}
     if method != "sac":  # the largest cost estimate of any training block
-        train = model.train
 
-        def train_and_watch(gradient_steps: int, batch_size: int = 64) -> None:
-            train(gradient_steps, batch_size)
-            value = model.logger.name_to_value.get("train/cost_estimate")
-            if value is not None:
-                watch["cost_estimate_max"] = max(watch["cost_estimate_max"], float(value))
+        def watch_cost(values: dict[str, float]) -> None:
+            if "train/cost_estimate" in values:
+                watch["cost_estimate_max"] = max(watch["cost_estimate_max"], values["train/cost_estimate"])
 
-        model.train = train_and_watch
+        on_train_block(model, watch_cost)
     eval_env = make_env(task)
     curve, start, error = [], time.time(), None
     try:

@@ -109,6 +109,7 @@ def run_arm(arm: str, out: str, steps: int, eval_every: int) -> str:
 
     import sb3_mpac  # noqa: F401  (registers the envs)
     from sb3_mpac import MPAC
+    from sb3_mpac.common.train_log import on_train_block
 
     th.set_num_threads(1)
     _, model_path, buffer_path = base_paths(Path(out))
@@ -117,14 +118,7 @@ def run_arm(arm: str, out: str, steps: int, eval_every: int) -> str:
     model = MPAC.load(model_path, env=env, device="cpu", **overrides)
     model.load_replay_buffer(buffer_path)
     logged: dict[str, float] = {}
-    train = model.train
-
-    def train_and_watch(gradient_steps: int, batch_size: int = 64) -> None:
-        # the logger's values of the last training block (SB3 clears them when it writes a log line)
-        train(gradient_steps, batch_size)
-        logged.update({k: float(v) for k, v in model.logger.name_to_value.items() if k.startswith("train/")})
-
-    model.train = train_and_watch
+    on_train_block(model, logged.update)  # the values of the last training block
     start_step, start = model.num_timesteps, time.time()
     curve = [[start_step, *evaluate(model), {}]]
     while model.num_timesteps < start_step + steps:
