@@ -198,7 +198,7 @@ def run_job(
 ) -> str:
     import torch as th
 
-    from sb3_mpac.common.train_log import on_train_block
+    from sb3_mpac.common.train_watch import on_train_block
 
     th.set_num_threads(1)
     task = TASKS[task_name]

@@ -109,7 +109,7 @@ def run_arm(arm: str, out: str, steps: int, eval_every: int) -> str:
 
     import sb3_mpac  # noqa: F401  (registers the envs)
     from sb3_mpac import MPAC
-    from sb3_mpac.common.train_log import on_train_block
+    from sb3_mpac.common.train_watch import on_train_block
 
     th.set_num_threads(1)
     _, model_path, buffer_path = base_paths(Path(out))
