@@ -99,16 +99,21 @@ def e_step_table(model: MPAC, states: np.ndarray, n_actions: int | None = None, 
     def shift(weights: th.Tensor) -> th.Tensor:  # (B, A): where the E-step moves the mean, per state
         return (weights.unsqueeze(-1) * actions).sum(dim=0) - mean
 
-    def solve(values: th.Tensor) -> th.Tensor:
+    def solve(values: th.Tensor, epsilons: tuple[float, ...] | None = None) -> th.Tensor:
         start = th.ones(values.shape[0], device=values.device)
-        return solve_temperatures(values, (model.kl_epsilon,) * values.shape[0], start)
+        return solve_temperatures(values, epsilons or (model.kl_epsilon,) * values.shape[0], start)
 
     etas = solve(q)
     rows = [(name, q[i], shift(e_step_weights(q[i], etas[i]))) for i, name in enumerate(names)]
     composite = composite_q(q, phi)
     composite_weights = e_step_weights(composite, solve(composite[None])[0])
     rows.append(("composite (Eq. 11)", composite, shift(composite_weights)))
-    rows.append(("per-component mixture", None, shift(mixture_e_step_weights(q, etas, phi))))
+    # the mixture with the model's own per-component bounds (component_kl_epsilons) where it has them
+    bounds = tuple(model._component_epsilons)
+    label = "per-component mixture"
+    if bounds != (model.kl_epsilon,) * m:
+        label += " (KL bounds " + ", ".join(f"{b:g}" for b in bounds) + ")"
+    rows.append((label, None, shift(mixture_e_step_weights(q, solve(q, bounds), phi))))
     head_shifts = [row[2] for row in rows[:m]]
     agree = " | ".join(f"cos with {name}" for name in names)
     lines = [
