@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 import signal
 import subprocess
@@ -21,6 +22,9 @@ ROOT = Path(__file__).resolve().parent.parent
 ENV = "SafePointMass-v0"
 SMALL = ["learning_starts:200", "train_freq:100", "gradient_steps:20", "batch_size:32"]
 NO_CALLBACKS = ["--eval-freq", "-1", "--save-freq", "-1"]
+#: the interrupted run's length: far more than it reaches before the interrupt on any machine (20,000
+#: steps once finished before its output reached the test, on a fast machine with buffered output)
+LONG = 500_000
 
 
 def command(logs: Path, n: int, *extra: str) -> list[str]:
@@ -35,13 +39,14 @@ def saved_counts(zip_path: Path) -> tuple[int, int]:
 
 @pytest.fixture(scope="module")
 def interrupted(tmp_path_factory):
-    """A run of 20,000 steps stopped by SIGINT (Ctrl-C) after its first updates, with its buffer saved."""
+    """A long run stopped by SIGINT (Ctrl-C) after its first updates, with its buffer saved."""
     logs = tmp_path_factory.mktemp("logs")
     process = subprocess.Popen(
-        command(logs, 20_000, "--save-replay-buffer"),
+        command(logs, LONG, "--save-replay-buffer"),
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},  # each line as it is printed, not in blocks
     )
     seen, start = [], time.monotonic()
     for line in process.stdout:  # the Zoo's verbose log: the first table with updates in it
@@ -58,9 +63,9 @@ def test_an_interrupted_run_says_where_it_stopped_and_how_to_continue(interrupte
     assert returncode == 0, out[-3000:]
     zip_path = logs / "mpo" / f"{ENV}_1" / f"{ENV}.zip"
     steps, updates = saved_counts(zip_path)
-    assert 0 < steps < 20_000 and updates > 0
-    assert f"Interrupted at step {steps} of 20000 ({updates} updates)" in out
-    assert f"-i {zip_path} -n {20_000 - steps}" in out
+    assert 0 < steps < LONG and updates > 0
+    assert f"Interrupted at step {steps} of {LONG} ({updates} updates)" in out
+    assert f"-i {zip_path} -n {LONG - steps}" in out
     assert (zip_path.parent / "replay_buffer.pkl").exists()  # asked for, so saved on interrupt too
     assert "replay buffer was not saved" not in out
 
