@@ -47,6 +47,9 @@ def interrupted(tmp_path_factory):
         stderr=subprocess.STDOUT,
         text=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},  # each line as it is printed, not in blocks
+        # Python turns SIGINT into KeyboardInterrupt only where it starts with SIGINT's default action,
+        # and a shell's background job (`... &`) inherits SIGINT ignored: restore the default for it
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     seen, start = [], time.monotonic()
     for line in process.stdout:  # the Zoo's verbose log: the first table with updates in it
