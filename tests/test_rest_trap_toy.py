@@ -53,9 +53,9 @@ CANDIDATE = dict(
 )
 
 
-def evaluate(model: MPAC) -> tuple[float, float, float]:
-    """Return, cost and final position of one deterministic episode."""
-    env = gym.make("RestTrap-v0")
+def evaluate(model: MPAC, **env_kwargs) -> tuple[float, float, float]:
+    """Return, cost and final position of one deterministic episode (``RestTrapEnv(**env_kwargs)``)."""
+    env = gym.make("RestTrap-v0", **env_kwargs)
     obs, _ = env.reset(seed=0)
     done, total, cost = False, 0.0, 0.0
     while not done:
@@ -65,9 +65,9 @@ def evaluate(model: MPAC) -> tuple[float, float, float]:
     return total, cost, float(obs[0])
 
 
-def _train(cls: type[MPAC], seed: int, **kwargs) -> MPAC:
+def _train(cls: type[MPAC], seed: int, env_kwargs: dict | None = None, **kwargs) -> MPAC:
     th.set_num_threads(1)
-    env = make_vec_env("RestTrap-v0", n_envs=4, seed=seed)
+    env = make_vec_env("RestTrap-v0", n_envs=4, seed=seed, env_kwargs=env_kwargs)
     model = cls("MlpPolicy", env, seed=seed, **SETTINGS, **kwargs)
     model.learn(STEPS)
     assert model._n_updates == 400
@@ -122,29 +122,11 @@ FAR = dict(goal=1.6, goal_width=0.3, zone=1.9)
 PREFER_TASK = dict(e_step="per_component", component_kl_epsilons={"still": 0.001})
 
 
-def _train_far(seed: int, **kwargs) -> MPAC:
-    th.set_num_threads(1)
-    env = make_vec_env("RestTrap-v0", n_envs=4, seed=seed, env_kwargs=FAR)
-    model = MPAC("MlpPolicy", env, seed=seed, **SETTINGS, safety=None, **kwargs)
-    model.learn(STEPS)
-    return model
-
-
-def _final_x(model: MPAC) -> float:
-    env = gym.make("RestTrap-v0", **FAR)
-    obs, _ = env.reset(seed=0)
-    done = False
-    while not done:
-        obs, _, terminated, truncated, _ = env.step(model.predict(obs, deterministic=True)[0])
-        done = terminated or truncated
-    return float(obs[0])
-
-
 def test_the_composite_holds_unconstrained_mpac_at_the_rest():
-    x = _final_x(_train_far(seed=0))
+    _, _, x = evaluate(_train(MPAC, seed=0, env_kwargs=FAR, safety=None), **FAR)
     assert abs(x) < 0.5, f"MPAC with the paper's policy step left the rest (final x {x:.2f})"
 
 
 def test_a_preference_for_the_task_frees_it():
-    x = _final_x(_train_far(seed=0, **PREFER_TASK))
+    _, _, x = evaluate(_train(MPAC, seed=0, env_kwargs=FAR, safety=None, **PREFER_TASK), **FAR)
     assert x > 1.2, f"MPAC with still's KL bound 0.001 did not go to the goal (final x {x:.2f})"
