@@ -109,11 +109,11 @@ def e_step_table(model: MPAC, states: np.ndarray, n_actions: int | None = None, 
     composite_weights = e_step_weights(composite, solve(composite[None])[0])
     rows.append(("composite (Eq. 11)", composite, shift(composite_weights)))
     # the mixture with the model's own per-component bounds (component_kl_epsilons) where it has them
-    bounds = tuple(model._component_epsilons)
-    label = "per-component mixture"
-    if bounds != (model.kl_epsilon,) * m:
+    bounds, label, mixture_etas = tuple(model._component_epsilons), "per-component mixture", etas
+    if bounds != (model.kl_epsilon,) * m:  # (otherwise the heads' temperatures above are the mixture's)
         label += " (KL bounds " + ", ".join(f"{b:g}" for b in bounds) + ")"
-    rows.append((label, None, shift(mixture_e_step_weights(q, solve(q, bounds), phi))))
+        mixture_etas = solve(q, bounds)
+    rows.append((label, None, shift(mixture_e_step_weights(q, mixture_etas, phi))))
     head_shifts = [row[2] for row in rows[:m]]
     agree = " | ".join(f"cos with {name}" for name in names)
     lines = [

@@ -94,7 +94,14 @@ EPISODES, REPORT, STAGING, LOCK = "episodes", "report", ".staging", ".reproduce.
 TRAINED_MARKER = "trained.json"
 #: the packages whose versions each job's settings file records
 RECORDED_PACKAGES = (
-    *("sb3_mpac", "torch", "numpy", "stable_baselines3", "rl_zoo3", "gymnasium", "dm_control", "mujoco"),
+    "sb3_mpac",
+    "torch",
+    "numpy",
+    "stable_baselines3",
+    "rl_zoo3",
+    "gymnasium",
+    "dm_control",
+    "mujoco",
 )
 
 
