@@ -155,3 +155,41 @@ def test_component_kl_epsilons_bad_input_is_refused():
         _two_component_mpac(component_kl_epsilons=0.01)
     with pytest.raises(HyperparameterError, match="needs e_step='per_component'"):
         _two_component_mpac(component_kl_epsilons=[0.1, 0.1], e_step="composite")
+
+
+def test_cost_e_step_penalty_scales_with_the_cost_mixture_does_not():
+    """Under the Lagrangian, ``cost_e_step="mixture"`` gives the cost's own KL-bounded E-step the weight
+    lambda / (1 + lambda) however little the cost-Q differs between actions; ``"penalty"`` ranks each
+    component's actions by Q_i - lambda Q_c, so a tiny cost barely moves the policy and a large one
+    reverses it."""
+    gen = th.Generator().manual_seed(0)
+    a = 0.3 * th.randn(512, 8, generator=gen)  # (N, B): one action dimension
+    phi, penalty, multiplier = th.full((2, 8), 0.5), th.zeros_like(a), th.tensor(1.0)
+    shifts = {}
+    for mode in ("mixture", "penalty"):
+        model = _two_component_mpac(safety="lagrangian", cost_e_step=mode)
+        for scale in (1e-4, 10.0):
+            q = th.stack([a, a, scale * a])  # both rewards and the cost rise with the action
+            weights = model._per_component_weights(q, phi, penalty, None, multiplier)
+            assert th.allclose(weights.sum(dim=0), th.ones(8))
+            shifts[mode, scale] = float((weights * a).sum(dim=0).mean())
+        free = model._per_component_weights(q, phi, penalty, None, None)  # unconstrained
+        shifts[mode, "free"] = float((free * a).sum(dim=0).mean())
+    # mixture: lambda = 1 halves the rewards' step and adds the cost's full step the other way, at any scale
+    assert abs(shifts["mixture", 1e-4]) < 0.01 and abs(shifts["mixture", 10.0]) < 0.01
+    # penalty: a tiny cost leaves the rewards' step; a cost 10x the rewards turns it around
+    assert shifts["penalty", 1e-4] > 0.9 * shifts["penalty", "free"] > 0.05
+    assert shifts["penalty", 10.0] < -0.05
+
+
+def test_cost_e_step_bad_input_is_refused():
+    import pytest
+
+    from sb3_mpac.common.arguments import HyperparameterError
+
+    with pytest.raises(HyperparameterError, match="cost_e_step"):
+        _two_component_mpac(safety="lagrangian", cost_e_step="scaled")
+    with pytest.raises(HyperparameterError, match="needs e_step='per_component' and safety='lagrangian'"):
+        _two_component_mpac(safety="crpo", cost_e_step="penalty")
+    with pytest.raises(HyperparameterError, match="needs e_step='per_component' and safety='lagrangian'"):
+        _two_component_mpac(safety="lagrangian", cost_e_step="penalty", e_step="composite")

@@ -84,6 +84,8 @@ SAFETY_MODES = ("crpo", "lagrangian", None)
 WEIGHTINGS = ("influence", "fixed")
 E_STEPS = ("composite", "per_component")
 CONSTRAINT_STATES = ("replay", "recent")
+#: How the cost enters the per-component E-steps under the Lagrangian (``cost_e_step``)
+COST_E_STEPS = ("mixture", "penalty")
 
 
 class _BlockProgress:
@@ -269,13 +271,22 @@ class MPAC(OffPolicyAlgorithm):
         Multi-Objective Policy Optimization"): each component moves the policy by a bounded step
         weighted by phi, whatever the scale or curvature of its Q. With CRPO the cost mode's E-step
         is the cost's own; with the Lagrangian the M-step fits ``(reward mixture + lambda q_cost) /
-        (1 + lambda)``, so lambda is the weight of the cost's improved distribution
+        (1 + lambda)``, so lambda is the weight of the cost's improved distribution (``cost_e_step``
+        gives the alternative)
     :param component_kl_epsilons: With ``e_step="per_component"``, the E-step KL bound of each reward
         component instead of ``kl_epsilon`` for all: a list (one per component) or a dict from component
         names to bounds (the others keep ``kl_epsilon``; so does the cost's E-step). In MO-MPO
         the relative sizes of these bounds are how a user states preferences between objectives: a
         component with a smaller bound moves the policy less per update, whatever the scale of its Q
         (Abdolmaleki et al. 2020, Sec. 4). ``None``: ``kl_epsilon`` for every component
+    :param cost_e_step: With ``e_step="per_component"`` and ``safety="lagrangian"``, how the cost
+        enters the policy step. ``"mixture"``: the cost has its own KL-bounded E-step (bound
+        ``kl_epsilon``), mixed in with weight ``lambda / (1 + lambda)``; being KL-bounded, its pull
+        towards lower cost does not depend on how much the cost-Q differs between the sampled actions.
+        ``"penalty"``: no E-step of its own; each reward component's E-step ranks the actions by
+        ``Q_i - lambda Q_c``, the Lagrangian of the composite E-step (the constrained MPO of the RWRL
+        suite's paper, Dulac-Arnold et al. 2021) taken per component, so the pull scales with lambda
+        and with the cost-Q's differences, as it does with ``e_step="composite"``
     :param constraint_states: Where the constraint's cost estimate (the CRPO switch, the Lagrangian's
         violation) is taken. ``"replay"`` (Eq. 14 and the RAMU reference): the mean cost-Q over the
         update's replay batch and its sampled actions. ``"recent"``: the mean ``Q_c(s, pi(s))`` (Eq. 13's
@@ -390,6 +401,7 @@ class MPAC(OffPolicyAlgorithm):
         influence_normalize: bool = False,
         e_step: str = "composite",
         component_kl_epsilons: list[float] | dict[str, float] | None = None,
+        cost_e_step: str = "mixture",
         constraint_states: str = "replay",
         constraint_window: int = 10_000,
         safety: str | None = "crpo",
@@ -471,6 +483,7 @@ class MPAC(OffPolicyAlgorithm):
         self.influence_normalize = influence_normalize
         self.e_step = e_step
         self.component_kl_epsilons = component_kl_epsilons
+        self.cost_e_step = cost_e_step
         self.constraint_states = constraint_states
         self.constraint_window = constraint_window
         self.safety = safety
@@ -561,6 +574,12 @@ class MPAC(OffPolicyAlgorithm):
         require_choice("e_step", self.e_step, E_STEPS)
         require_choice("weighting", self.weighting, WEIGHTINGS)
         require_choice("constraint_states", self.constraint_states, CONSTRAINT_STATES)
+        require_choice("cost_e_step", self.cost_e_step, COST_E_STEPS)
+        if self.cost_e_step != "mixture" and (self.e_step != "per_component" or self.safety != "lagrangian"):
+            raise HyperparameterError(
+                f"cost_e_step={self.cost_e_step!r} needs e_step='per_component' and safety='lagrangian', "
+                f"got e_step={self.e_step!r}, safety={self.safety!r}"
+            )
         if self.component_kl_epsilons is not None and self.e_step != "per_component":
             raise HyperparameterError(
                 f"component_kl_epsilons={self.component_kl_epsilons!r} needs e_step='per_component', "
@@ -1160,6 +1179,8 @@ class MPAC(OffPolicyAlgorithm):
         E-step weights of ``e_step="per_component"`` (MO-MPO), ``(N, B)``: one KL-bounded E-step per
         reward head and one for the cost (``-Q_c``), each with its own temperature, all temperatures
         (and the action penalty's) in one solve; the reward heads' distributions mixed by ``phi(s)``.
+        Under the Lagrangian the cost's distribution is mixed in with weight ``lambda / (1 + lambda)``
+        (``cost_e_step="mixture"``) or each reward head ranks by ``Q_i - lambda Q_c`` (``"penalty"``).
 
         :param q: (H, N, B) twin-reduced values of the N sampled actions, cost head last
         :param phi: (m, B) component weights
@@ -1167,7 +1188,10 @@ class MPAC(OffPolicyAlgorithm):
         :param use_cost: CRPO's switch, or None
         :param multiplier: the Lagrange multiplier, or None
         """
-        objectives = th.cat([q[:-1], -q[-1:]], dim=0)  # (m + 1, N, B): rewards up, cost down
+        rewards = q[:-1]
+        if multiplier is not None and self.cost_e_step == "penalty":
+            rewards = rewards - multiplier * q[-1:]  # each component's Lagrangian, Q_i - lambda Q_c
+        objectives = th.cat([rewards, -q[-1:]], dim=0)  # (m + 1, N, B): rewards up, cost down
         n_obj = objectives.shape[0]
         temperatures = solve_temperatures(
             th.cat([objectives, penalty.unsqueeze(0)]),
@@ -1180,7 +1204,7 @@ class MPAC(OffPolicyAlgorithm):
         cost_weights = e_step_weights(objectives[-1], temperatures[n_obj - 1])
         if use_cost is not None:
             return th.where(use_cost, cost_weights, reward_weights)
-        if multiplier is not None:
+        if multiplier is not None and self.cost_e_step == "mixture":
             return (reward_weights + multiplier * cost_weights) / (1.0 + multiplier)
         return reward_weights
 
