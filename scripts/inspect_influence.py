@@ -20,6 +20,10 @@ the target policy (as the E-step does), and for each reward head alone, for the 
 MO-MPO) the spread of the values over the actions and how far the E-step's weighted mean action lies
 from the policy's mean (KL bound ``kl_epsilon``): how far that objective would move the policy. At a
 rest where one head pays for not moving, the composite's shift is far below the other heads' own.
+Two more rows: the cost head's own E-step (on ``-Q_c``, towards lower cost) and the model's own policy
+step with its constraint as it stands (CRPO's switch with the cost estimate over these states, or the
+Lagrange multiplier and, for the per-component mixture, the cost's share of the M-step target), so
+the table shows whether the reward heads or the cost move the policy at those states.
 """
 
 from __future__ import annotations
@@ -89,11 +93,13 @@ def e_step_table(model: MPAC, states: np.ndarray, n_actions: int | None = None, 
     m = len(names)
     gen = th.Generator(device=model.device).manual_seed(seed)
     with th.no_grad():
-        obs = model.policy.obs_features(model.policy.obs_to_tensor(states)[0])
+        obs_tensor = model.policy.obs_to_tensor(states)[0]
+        obs = model.policy.obs_features(obs_tensor)
         mean, std = model.actor_target(obs)
         actions = mean + std * th.randn((n, *mean.shape), generator=gen, device=model.device)
         q = model.critic.heads(obs, model._critic_actions(actions).reshape(n * obs.shape[0], -1))
-        q = model._twin_reduce(q).view(-1, n, obs.shape[0])[:m]  # (m, N, B) reward heads
+        q_all = model._twin_reduce(q).view(-1, n, obs.shape[0])  # (m + 1, N, B), the cost head last
+    q, q_cost = q_all[:m], q_all[m]
     phi = model._component_weights(obs)
 
     def shift(weights: th.Tensor) -> th.Tensor:  # (B, A): where the E-step moves the mean, per state
@@ -114,11 +120,15 @@ def e_step_table(model: MPAC, states: np.ndarray, n_actions: int | None = None, 
         label += " (KL bounds " + ", ".join(f"{b:g}" for b in bounds) + ")"
         mixture_etas = solve(q, bounds)
     rows.append((label, None, shift(mixture_e_step_weights(q, mixture_etas, phi))))
-    head_shifts = [row[2] for row in rows[:m]]
-    agree = " | ".join(f"cos with {name}" for name in names)
+    cost_row = ("cost (-Q_c)", -q_cost, shift(e_step_weights(-q_cost, solve(-q_cost[None])[0])))
+    rows.append(cost_row)
+    step_label, step_weights = policy_step(model, q_all, phi, actions, obs_tensor, solve)
+    rows.append((step_label, None, shift(step_weights)))
+    head_shifts = [row[2] for row in rows[:m]] + [cost_row[2]]
+    agree = " | ".join(f"cos with {name}" for name in [*names, "cost"])
     lines = [
         f"| objective | value spread over {n} actions | mean shift (KL {model.kl_epsilon:g}) | {agree} |",
-        "|---|---|---|" + "---|" * m,
+        "|---|---|---|" + "---|" * (m + 1),
     ]
     for name, values, moved in rows:
         spread = "-" if values is None else f"{float(values.std(dim=0).mean()):.4f}"
@@ -133,6 +143,48 @@ def e_step_table(model: MPAC, states: np.ndarray, n_actions: int | None = None, 
         " would, -1 against it)"
     )
     return "\n".join(lines)
+
+
+def policy_step(
+    model: MPAC, q_all: Any, phi: Any, actions: Any, obs_tensor: Any, solve: Any
+) -> tuple[str, Any]:
+    """
+    The E-step weights the model's own policy step would use at these states, ``(N, B)``, and a label
+    saying how the constraint enters: CRPO's switch with the cost estimate over these states (``Q_c(s,
+    pi(s))``, as ``constraint_states="recent"`` takes it), or the Lagrange multiplier and the cost's share
+    of the M-step target (``e_step="per_component"``, ``cost_e_step="mixture"``: ``lambda / (1 + lambda)``).
+    """
+    import torch as th
+
+    from sb3_mpac.common.influence import composite_q
+    from sb3_mpac.common.mpo import action_penalty, e_step_weights
+    from sb3_mpac.common.safety import crpo_use_cost, lagrangian_objective, multiplier_value, safe_objective
+
+    use_cost, multiplier, how = None, None, "unconstrained"
+    with th.no_grad():
+        if model.safety == "crpo":
+            estimate = model._constraint_estimate(q_all[-1], obs_tensor)
+            use_cost = crpo_use_cost(estimate, model.cost_budget)
+            mode = "cost mode" if bool(use_cost) else "reward mode"
+            how = f"CRPO: {mode}, estimate {float(estimate):.3g} vs budget {model.cost_budget:.3g}"
+        elif model.safety == "lagrangian":
+            multiplier = multiplier_value(model.raw_lagrange_multiplier)
+            how = f"lambda {float(multiplier):.3g}"
+            if model.e_step == "per_component" and model.cost_e_step == "mixture":
+                how += f", the cost's share {float(multiplier / (1 + multiplier)):.2f}"
+            elif model.e_step == "per_component":
+                how += ", per-component penalty"
+        if model.e_step == "per_component":
+            penalty = action_penalty(actions, -1.0, 1.0)
+            weights = model._per_component_weights(q_all, phi, penalty, use_cost, multiplier)
+        else:
+            objective = composite_q(q_all[:-1], phi)
+            if use_cost is not None:
+                objective = safe_objective(objective, q_all[-1], use_cost)
+            elif multiplier is not None:
+                objective = lagrangian_objective(objective, q_all[-1], multiplier)
+            weights = e_step_weights(objective, solve(objective[None])[0])
+    return f"the model's policy step ({model.e_step}; {how})", weights
 
 
 def load_model(algo: str, path: str, device: str) -> MPAC:

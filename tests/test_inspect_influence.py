@@ -73,3 +73,28 @@ def test_e_step_table_rows_and_a_head_agrees_with_itself(tmp_path, capsys):
     assert lines["effort"].rstrip(" |").split(" | ")[4] == "+1.00"
     shift = float(lines["composite (Eq. 11)"].split(" | ")[2])
     assert 0 < shift < 1  # a KL-bounded step of a policy with std ~0.3
+
+
+def test_e_step_table_shows_the_cost_and_the_models_own_policy_step(tmp_path, capsys):
+    script = load_script("inspect_influence")
+
+    def table(name, **kwargs):
+        _, path = saved(tmp_path, MPAC, name, **kwargs)
+        argv = ["--algo", "mpac", "--model", path, "--env", "SafePointMass-v0", "-n", "30", "--e-step"]
+        assert script.main(argv) == 0
+        out = capsys.readouterr().out
+        return {line.split(" | ")[0].lstrip("| "): line.rstrip(" |").split(" | ") for line in out.splitlines()}
+
+    free = table("free", safety=None)
+    # the cost's own E-step agrees with itself (the last column: cos with cost)
+    assert free["cost (-Q_c)"][-1] == "+1.00"
+    # unconstrained with the composite E-step, the model's own step is the composite's
+    own = next(cells for name, cells in free.items() if name.startswith("the model's policy step (composite"))
+    assert "unconstrained" in own[0]
+    assert own[2:] == free["composite (Eq. 11)"][2:]
+    lagrangian = table("lagrangian", safety="lagrangian", e_step="per_component")
+    assert any("lambda" in name and "the cost's share" in name for name in lagrangian)
+    penalty = table("penalty", safety="lagrangian", e_step="per_component", cost_e_step="penalty")
+    assert any("per-component penalty" in name for name in penalty)
+    crpo = table("crpo", safety="crpo")
+    assert any(re.search(r"CRPO: (cost|reward) mode, estimate [-\d.e]+ vs budget", name) for name in crpo)
