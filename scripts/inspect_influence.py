@@ -158,7 +158,7 @@ def policy_step(
 
     from sb3_mpac.common.influence import composite_q
     from sb3_mpac.common.mpo import action_penalty, e_step_weights
-    from sb3_mpac.common.safety import crpo_use_cost, lagrangian_objective, multiplier_value, safe_objective
+    from sb3_mpac.common.safety import crpo_use_cost, lagrangian_objective, safe_objective
 
     use_cost, multiplier, how = None, None, "unconstrained"
     with th.no_grad():
@@ -168,7 +168,7 @@ def policy_step(
             mode = "cost mode" if bool(use_cost) else "reward mode"
             how = f"CRPO: {mode}, estimate {float(estimate):.3g} vs budget {model.cost_budget:.3g}"
         elif model.safety == "lagrangian":
-            multiplier = multiplier_value(model.raw_lagrange_multiplier)
+            multiplier = model.lagrange_multiplier()
             how = f"lambda {float(multiplier):.3g}"
             if model.e_step == "per_component" and model.cost_e_step == "mixture":
                 how += f", the cost's share {float(multiplier / (1 + multiplier)):.2f}"

@@ -83,7 +83,8 @@ def test_e_step_table_shows_the_cost_and_the_models_own_policy_step(tmp_path, ca
         argv = ["--algo", "mpac", "--model", path, "--env", "SafePointMass-v0", "-n", "30", "--e-step"]
         assert script.main(argv) == 0
         out = capsys.readouterr().out
-        return {line.split(" | ")[0].lstrip("| "): line.rstrip(" |").split(" | ") for line in out.splitlines()}
+        lines = out.splitlines()
+        return {line.split(" | ")[0].lstrip("| "): line.rstrip(" |").split(" | ") for line in lines}
 
     free = table("free", safety=None)
     # the cost's own E-step agrees with itself (the last column: cos with cost)

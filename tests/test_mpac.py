@@ -433,3 +433,37 @@ def test_component_influence_under_no_grad_and_of_non_flat_observations():
     parts = square.component_influence(states.reshape(3, 2, 2))
     assert parts["phi"].shape == (3, 2)
     np.testing.assert_allclose(parts["phi"].sum(axis=1), 1.0, rtol=1e-6)
+
+
+def test_pid_lagrangian_follows_the_violation_and_survives_save_load(tmp_path):
+    from sb3_mpac.common.safety import PID_INTEGRAL, PID_MULTIPLIER
+
+    # Cost 1 at every step and a zero budget: violated throughout, so the integral only rises
+    env = SafePointMassEnv(max_episode_steps=50, hazard_radius=10.0)
+    model = tiny(env, safety="lagrangian", cost_limit=0.0, tau=0.2, lagrangian_pid=[0.5, 0.01, 0.0])
+    raw_before = model.raw_lagrange_multiplier.detach().clone()
+    model.learn(250)
+    model.train(gradient_steps=10, batch_size=32)
+    state = model.pid_state.clone()
+    estimate = float(state[1])
+    assert estimate > 0 and float(state[PID_INTEGRAL]) > 0
+    # lambda = K_P x violation + integral (no derivative gain), the value the policy step logs
+    expected = 0.5 * estimate + float(state[PID_INTEGRAL])
+    assert float(state[PID_MULTIPLIER]) == pytest.approx(expected, rel=1e-5)
+    assert model.logger.name_to_value["train/lagrange_multiplier"] > 0
+    assert th.equal(model.raw_lagrange_multiplier, raw_before)  # Adam's multiplier is not used
+    assert th.equal(model.lagrange_multiplier(), state[PID_MULTIPLIER])
+    model.save(tmp_path / "pid.zip")
+    loaded = MPAC.load(tmp_path / "pid.zip", env=env)
+    assert th.equal(loaded.pid_state, state) and loaded.lagrangian_pid == [0.5, 0.01, 0.0]
+
+
+def test_pid_lagrangian_bad_input_is_refused():
+    from sb3_mpac.common.arguments import HyperparameterError
+
+    with pytest.raises(HyperparameterError, match="three gains"):
+        tiny(safety="lagrangian", lagrangian_pid=[0.1, 0.01])
+    with pytest.raises(HyperparameterError, match="lagrangian_pid K_I"):
+        tiny(safety="lagrangian", lagrangian_pid=[0.1, -0.01, 0.0])
+    with pytest.raises(HyperparameterError, match="needs safety='lagrangian'"):
+        tiny(safety="crpo", lagrangian_pid=[0.1, 0.01, 0.0])

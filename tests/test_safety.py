@@ -105,3 +105,42 @@ def test_reads_no_values_back_to_host():
     assert use_cost.dtype == th.bool and safe_objective(q, q, use_cost).shape == (20, 8)
     assert lagrangian_objective(q, q, th.empty((), device=meta)).shape == (20, 8)
     assert multiplier_loss(th.empty((), device=meta), th.empty((), device=meta), 10.0).shape == ()
+
+
+def _pid_run(estimates, gains, budget=10.0):
+    from sb3_mpac.common.safety import PID_MULTIPLIER, pid_initial_state, pid_multiplier
+
+    state, values = pid_initial_state(), []
+    for estimate in estimates:
+        state = pid_multiplier(state, th.tensor(estimate), budget, gains)
+        values.append(float(state[PID_MULTIPLIER]))
+    return values
+
+
+def test_pid_integral_alone_is_a_slow_lagrangian_and_the_proportional_term_lets_go_at_once():
+    # 100 updates 5 over the budget, then 100 updates 5 under it
+    estimates = [15.0] * 100 + [5.0] * 100
+    integral = _pid_run(estimates, (0.0, 0.01, 0.0))
+    assert integral[99] == pytest.approx(5.0)  # 100 x 0.01 x 5
+    assert integral[149] == pytest.approx(2.5)  # still held back 50 updates after the cost fell
+    assert integral[199] == pytest.approx(0.0, abs=1e-6)  # clamped at 0, not negative
+    pid = _pid_run(estimates, (0.5, 0.001, 0.0))
+    assert pid[99] == pytest.approx(0.5 * 5 + 0.5)
+    # under the budget the proportional term cancels the (small) integral at once
+    assert pid[100] == 0.0
+    # the proportional term alone follows the violation, never below 0
+    assert _pid_run([12.0, 8.0, 10.5], (1.0, 0.0, 0.0)) == pytest.approx([2.0, 0.0, 0.5])
+
+
+def test_pid_derivative_brakes_a_rising_cost_only_and_not_on_the_first_step():
+    values = _pid_run([20.0, 22.0, 25.0, 21.0], (0.0, 0.0, 1.0))
+    assert values == pytest.approx([0.0, 2.0, 3.0, 0.0])
+
+
+def test_pid_keeps_the_device_and_refuses_a_bad_budget():
+    from sb3_mpac.common.safety import pid_initial_state, pid_multiplier
+
+    state = pid_initial_state("meta")
+    assert pid_multiplier(state, th.empty((), device="meta"), 10.0, (0.1, 0.01, 0.0)).shape == (4,)
+    with pytest.raises((TypeError, ValueError)):
+        pid_multiplier(pid_initial_state(), 1.0, "10", (0.1, 0.01, 0.0))

@@ -112,5 +112,52 @@ def multiplier_loss(
     """
     if not isinstance(budget, th.Tensor):
         _check_real("budget", budget)
-    violation = (th.as_tensor(cost_estimate).detach().mean() - budget)
+    violation = th.as_tensor(cost_estimate).detach().mean() - budget
     return -(multiplier_value(raw_multiplier) * violation).sum()
+
+
+#: Layout of the PID Lagrangian's state vector (``pid_multiplier``)
+PID_INTEGRAL, PID_PREVIOUS, PID_STARTED, PID_MULTIPLIER = range(4)
+
+
+def pid_initial_state(device: th.device | str | None = None) -> th.Tensor:
+    """The PID Lagrangian's state before its first update: integral 0, no previous estimate, lambda 0."""
+    return th.zeros(4, device=device)
+
+
+def pid_multiplier(
+    state: th.Tensor,
+    cost_estimate: th.Tensor | float,
+    budget: th.Tensor | float,
+    gains: tuple[float, float, float],
+) -> th.Tensor:
+    """
+    One step of the PID Lagrangian (Stooke, Achiam and Abbeel 2020, "Responsive Safety in
+    Reinforcement Learning by PID Lagrangian Methods", Algorithm 2), with the integral gain inside the
+    accumulator::
+
+        delta = J_C - budget;  I = (I + K_I delta)+;  d = (J_C - J_C,prev)+
+        lambda = (K_P delta + I + K_D d)+
+
+    A plain Lagrangian is the integral term alone: lambda keeps rising for as long as the constraint
+    is violated and needs as long again to come down once it is satisfied, so the policy is held back
+    long after its cost has fallen. The proportional term answers the current violation at once and
+    is gone as soon as the estimate is under the budget; the derivative term (only for rising cost)
+    brakes a violation that is growing.
+
+    :param state: ``(4,)`` tensor: integral, previous estimate, whether there is one (0 / 1), lambda
+        (``pid_initial_state``); not modified
+    :param cost_estimate: estimated discounted cost (a non-scalar estimate is averaged)
+    :param budget: discounted budget
+    :param gains: ``(K_P, K_I, K_D)``, each >= 0
+    :return: the new state; its ``PID_MULTIPLIER`` entry is lambda for the next policy steps
+    """
+    if not isinstance(budget, th.Tensor):
+        _check_real("budget", budget)
+    kp, ki, kd = gains
+    estimate = th.as_tensor(cost_estimate, device=state.device).detach().mean().to(state.dtype)
+    delta = estimate - budget
+    integral = (state[PID_INTEGRAL] + ki * delta).clamp(min=0.0)
+    rising = (estimate - state[PID_PREVIOUS]).clamp(min=0.0) * state[PID_STARTED]
+    multiplier = (kp * delta + integral + kd * rising).clamp(min=0.0)
+    return th.stack([integral, estimate, th.ones_like(estimate), multiplier])

@@ -50,11 +50,14 @@ from sb3_mpac.common.mpo import (
 )
 from sb3_mpac.common.risk import parse_risk, risk_aggregate, risk_weights
 from sb3_mpac.common.safety import (
+    PID_MULTIPLIER,
     crpo_use_cost,
     discounted_budget,
     lagrangian_objective,
     multiplier_loss,
     multiplier_value,
+    pid_initial_state,
+    pid_multiplier,
     safe_objective,
 )
 from sb3_mpac.common.uncertainty import check_epsilon, perturb_next_states
@@ -316,6 +319,13 @@ class MPAC(OffPolicyAlgorithm):
     :param robust: Risk-aware targets over perturbed next states; ``False`` gives the plain TD target
         with the real next state (MPO, CRPO, VD-Safe)
     :param lagrangian_lr: Adam learning rate of the Lagrange multiplier (``safety="lagrangian"``)
+    :param lagrangian_pid: ``(K_P, K_I, K_D)``: with ``safety="lagrangian"``, the multiplier is set by
+        the PID Lagrangian of Stooke et al. 2020 (``sb3_mpac.common.safety.pid_multiplier``) from the
+        cost estimate of each update, instead of by Adam on the multiplier loss (``lagrangian_lr`` is
+        then unused). The integral term alone is a plain Lagrangian; the proportional term answers the
+        current violation and lets go as soon as the estimate is under the budget. The gains are in
+        multiplier units per unit of discounted cost (the budget is ``discounted_budget``, 10 for the
+        RWRL tasks), ``K_I`` per update. ``None``: the plain Lagrangian
     :param normalize_values: Each critic head fits its values divided by the running std of its
         discounted returns (``sb3_mpac.common.value_scale``; the RAMU reference scales its critics so),
         the final layer rescaled so that Q-values do not jump when the scale changes. The paper is
@@ -414,6 +424,7 @@ class MPAC(OffPolicyAlgorithm):
         use_vector_reward: bool = True,
         robust: bool = True,
         lagrangian_lr: float = 1e-3,
+        lagrangian_pid: tuple[float, float, float] | list[float] | None = None,
         target_update_interval: int = 1,
         actor_target_update_interval: int | None = None,
         normalize_values: bool = True,
@@ -496,6 +507,7 @@ class MPAC(OffPolicyAlgorithm):
         self.use_vector_reward = use_vector_reward
         self.robust = robust
         self.lagrangian_lr = lagrangian_lr
+        self.lagrangian_pid = lagrangian_pid
         self.q_bound_tolerance = q_bound_tolerance
         self.clip_td_targets = clip_td_targets
         self.normalize_values = normalize_values
@@ -575,6 +587,18 @@ class MPAC(OffPolicyAlgorithm):
         require_choice("weighting", self.weighting, WEIGHTINGS)
         require_choice("constraint_states", self.constraint_states, CONSTRAINT_STATES)
         require_choice("cost_e_step", self.cost_e_step, COST_E_STEPS)
+        if self.lagrangian_pid is not None:
+            gains = self.lagrangian_pid
+            if not isinstance(gains, list | tuple) or len(gains) != 3:
+                raise HyperparameterError(
+                    f"lagrangian_pid must be three gains (K_P, K_I, K_D), got {gains!r}"
+                )
+            for gain_name, gain in zip(("K_P", "K_I", "K_D"), gains, strict=True):
+                require_number(f"lagrangian_pid {gain_name}", gain, low_open=False)
+            if self.safety != "lagrangian":
+                raise HyperparameterError(
+                    f"lagrangian_pid={gains!r} needs safety='lagrangian', got safety={self.safety!r}"
+                )
         if self.cost_e_step != "mixture" and (self.e_step != "per_component" or self.safety != "lagrangian"):
             raise HyperparameterError(
                 f"cost_e_step={self.cost_e_step!r} needs e_step='per_component' and safety='lagrangian', "
@@ -694,6 +718,10 @@ class MPAC(OffPolicyAlgorithm):
         # Lagrange multiplier lambda = softplus(raw), used when safety == "lagrangian"
         self.raw_lagrange_multiplier = th.zeros((), device=device, requires_grad=True)
         self.lagrange_optimizer = th.optim.Adam([self.raw_lagrange_multiplier], lr=self.lagrangian_lr)
+        # or, with lagrangian_pid, the PID Lagrangian's state (integral, previous estimate, lambda)
+        self.pid_state = pid_initial_state(device)
+        gains = self.lagrangian_pid
+        self._pid_gains = None if gains is None else tuple(float(g) for g in gains)
 
         # Constants of the update, on the device
         n_samples = self.n_perturbations if self.robust else 1
@@ -1074,6 +1102,13 @@ class MPAC(OffPolicyAlgorithm):
         parts = {"phi": phi, "grad_norm": th.linalg.vector_norm(grads, dim=-1), "q": q}
         return {key: value.detach().T.cpu().numpy().copy() for key, value in parts.items()}
 
+    def lagrange_multiplier(self) -> th.Tensor:
+        """The Lagrange multiplier the next policy step uses (``safety="lagrangian"``), detached: the
+        PID Lagrangian's (``lagrangian_pid``) or ``softplus`` of the learned parameter."""
+        if self._pid_gains is not None:
+            return self.pid_state[PID_MULTIPLIER]
+        return multiplier_value(self.raw_lagrange_multiplier).detach()
+
     def _constraint_estimate(self, q_cost: th.Tensor, constraint_obs: th.Tensor) -> th.Tensor:
         """
         The cost estimate the constraint compares with the budget: the mean of ``q_cost`` (the replay
@@ -1105,7 +1140,7 @@ class MPAC(OffPolicyAlgorithm):
                 use_cost = crpo_use_cost(cost_estimate, self.cost_budget)
                 safety_stat = [use_cost.float()]
             elif self.safety == "lagrangian":
-                multiplier = multiplier_value(self.raw_lagrange_multiplier).detach()
+                multiplier = self.lagrange_multiplier()
                 safety_stat = [multiplier]
         with th.no_grad(), record_function("mpac/e_step"):
             # The actor works in the normalized box; float bounds take action_penalty's scalar path,
@@ -1149,7 +1184,10 @@ class MPAC(OffPolicyAlgorithm):
                 th.nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
             self.actor.optimizer.step()
             self.dual_optimizer.step()
-            if self.safety == "lagrangian":
+            if self.safety == "lagrangian" and self._pid_gains is not None:
+                pid = pid_multiplier(self.pid_state, cost_estimate, self.cost_budget, self._pid_gains)
+                self.pid_state.copy_(pid)
+            elif self.safety == "lagrangian":
                 self.lagrange_optimizer.zero_grad(set_to_none=True)
                 multiplier_loss(self.raw_lagrange_multiplier, cost_estimate, self.cost_budget).backward()
                 self.lagrange_optimizer.step()
@@ -1465,5 +1503,6 @@ class MPAC(OffPolicyAlgorithm):
             "raw_dual_kl_mean",
             "raw_dual_kl_std",
             "raw_lagrange_multiplier",
+            "pid_state",
         ]
         return state_dicts, variables
