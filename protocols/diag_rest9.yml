@@ -10,17 +10,18 @@
 # lambda 4 at once; K_I 1e-4 per update: +0.2 per 500-update block at that violation, less than half
 # Adam's ~0.5; K_D 0). The same seed 43 on the same machine, so that the two screens pair; one seed, a lead.
 #
-# The rule, written before the job ran: the PID Lagrangian is worth a candidate protocol on new seeds if
-# seed 43 returns >= 50 at both 90k and 100k (3 nominal episodes) with cost <= 100 at 100k; it fails if the
-# return is below 50 at both 90k and 100k.
+# 70k steps (not 100k): screen 8 had fallen by 60k (16.9 at 60k, 25.5 at 70k), and a 100k job would not
+# finish within this session. The rule, written before the job ran: the PID Lagrangian is worth a candidate
+# protocol on new seeds (at 100k) if seed 43 returns >= 50 at both 60k and 70k (3 nominal episodes) with
+# cost <= 100 at 70k; it fails if the return is below 50 at both 60k and 70k.
 #
 #   python scripts/reproduce.py protocols/diag_rest9.yml -o results/cpu_diag_rest9 --n-jobs 1 --methods mpac_penalty_pid
 name: diag_rest9
-description: why MPAC rests, screen 9 - screen 8 with the PID Lagrangian, seed 43, 100k steps
+description: why MPAC rests, screen 9 - screen 8 with the PID Lagrangian, seed 43, 70k steps
 tasks: [CartpoleSwingup-RWRL]
 methods: [crpo]   # the control: the scalar CRPO as the CPU table runs it
 seeds: [43]
-n_timesteps: 100000
+n_timesteps: 70000
 
 shared:
   policy_kwargs: {net_arch: [64, 64]}
