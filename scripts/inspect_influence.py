@@ -158,7 +158,7 @@ def policy_step(
 
     from sb3_mpac.common.influence import composite_q
     from sb3_mpac.common.mpo import action_penalty, e_step_weights
-    from sb3_mpac.common.safety import crpo_use_cost, lagrangian_objective, safe_objective
+    from sb3_mpac.common.safety import crpo_use_cost
 
     use_cost, multiplier, how = None, None, "unconstrained"
     with th.no_grad():
@@ -178,11 +178,7 @@ def policy_step(
             penalty = action_penalty(actions, -1.0, 1.0)
             weights = model._per_component_weights(q_all, phi, penalty, use_cost, multiplier)
         else:
-            objective = composite_q(q_all[:-1], phi)
-            if use_cost is not None:
-                objective = safe_objective(objective, q_all[-1], use_cost)
-            elif multiplier is not None:
-                objective = lagrangian_objective(objective, q_all[-1], multiplier)
+            objective = model._safe_objective(composite_q(q_all[:-1], phi), q_all[-1], use_cost, multiplier)
             weights = e_step_weights(objective, solve(objective[None])[0])
     return f"the model's policy step ({model.e_step}; {how})", weights
 

@@ -1149,12 +1149,7 @@ class MPAC(OffPolicyAlgorithm):
             if self.e_step == "per_component":
                 weights = self._per_component_weights(q, phi, penalty, use_cost, multiplier)
             else:
-                if use_cost is not None:
-                    objective = safe_objective(q_reward, q_cost, use_cost)
-                elif multiplier is not None:
-                    objective = lagrangian_objective(q_reward, q_cost, multiplier)
-                else:
-                    objective = q_reward
+                objective = self._safe_objective(q_reward, q_cost, use_cost, multiplier)
                 # Both E-step temperatures (objective, action penalty) in one solve
                 temperatures = solve_temperatures(
                     th.stack([objective, penalty]),
@@ -1204,6 +1199,18 @@ class MPAC(OffPolicyAlgorithm):
             *safety_stat,
         ]
         return th.stack(scalars)
+
+    @staticmethod
+    def _safe_objective(
+        q_reward: th.Tensor, q_cost: th.Tensor, use_cost: th.Tensor | None, multiplier: th.Tensor | None
+    ) -> th.Tensor:
+        """The composite E-step's objective under the constraint: CRPO's switch (Eq. 14), the
+        Lagrangian ``Q_r - lambda Q_c``, or ``Q_r`` unconstrained."""
+        if use_cost is not None:
+            return safe_objective(q_reward, q_cost, use_cost)
+        if multiplier is not None:
+            return lagrangian_objective(q_reward, q_cost, multiplier)
+        return q_reward
 
     def _per_component_weights(
         self,
