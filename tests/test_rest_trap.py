@@ -140,6 +140,21 @@ def test_component_kl_epsilons_state_a_preference():
     assert shifts["dict"] == shifts[(0.1, 0.001)]
 
 
+def test_per_component_star_entry_sets_every_component_not_named():
+    """``{"task": 0.1, "*": 0.01}`` gives the task 0.1 and every other component 0.01, whatever the
+    other components are called (the cartpole's and the walker's differ); without ``"*"`` the others
+    keep the default."""
+    from sb3_mpac.common.arguments import per_component
+
+    spec = {"task": 0.1, "*": 0.01}
+    cartpole = ("upright_control", "smooth_centered", "task")
+    walker = ("task", "upright", "stand")
+    assert per_component("eps", spec, cartpole, 0.5) == (0.01, 0.01, 0.1)
+    assert per_component("eps", spec, walker, 0.5) == (0.1, 0.01, 0.01)
+    assert per_component("eps", {"task": 0.1}, walker, 0.5) == (0.1, 0.5, 0.5)
+    assert per_component("eps", {"*": 0.2}, walker, 0.5) == (0.2, 0.2, 0.2)
+
+
 def test_component_kl_epsilons_bad_input_is_refused():
     import pytest
 
@@ -153,6 +168,8 @@ def test_component_kl_epsilons_bad_input_is_refused():
         _two_component_mpac(component_kl_epsilons={"stil": 0.01})
     with pytest.raises(HyperparameterError, match="must be a list .* or a dict"):
         _two_component_mpac(component_kl_epsilons=0.01)
+    with pytest.raises(HyperparameterError, match=r"kl_epsilons\['still'\] must be a finite number > 0"):
+        _two_component_mpac(component_kl_epsilons={"task": 0.1, "*": 0.0})
     with pytest.raises(HyperparameterError, match="needs e_step='per_component'"):
         _two_component_mpac(component_kl_epsilons=[0.1, 0.1], e_step="composite")
 

@@ -155,7 +155,9 @@ def require_choice(name: str, value: Any, choices: Collection[Any]) -> None:
 def per_component(name: str, spec: Any, components: Sequence[str], default: float) -> tuple[float, ...]:
     """
     One positive number per reward component from ``spec``: ``None`` (``default`` for all), a list with
-    one entry per component, or a dict from component names to values (the others get ``default``).
+    one entry per component, or a dict from component names to values (the others get ``default``, or
+    the dict's ``"*"`` entry where it has one: ``{"task": 0.1, "*": 0.01}`` reads the same on every env
+    that has a ``task`` component, whatever its other components are called).
     A wrong length, an unknown component name (with the valid ones) or a value that is not a positive
     finite number is a :class:`HyperparameterError`.
 
@@ -168,13 +170,14 @@ def per_component(name: str, spec: Any, components: Sequence[str], default: floa
     if spec is None:
         values = [default] * m
     elif isinstance(spec, Mapping):
-        unknown = [key for key in spec if key not in components]
+        unknown = [key for key in spec if key not in components and key != "*"]
         if unknown:
             raise HyperparameterError(
                 f"{name}={dict(spec)!r} names {unknown!r}, which are not reward components; "
-                f"valid: {list(components)!r}"
+                f"valid: {list(components)!r} (and '*' for every component not named)"
             )
-        values = [spec.get(component, default) for component in components]
+        others = spec.get("*", default)
+        values = [spec.get(component, others) for component in components]
     elif isinstance(spec, list | tuple):
         if len(spec) != m:
             raise HyperparameterError(

@@ -278,7 +278,9 @@ class MPAC(OffPolicyAlgorithm):
         gives the alternative)
     :param component_kl_epsilons: With ``e_step="per_component"``, the E-step KL bound of each reward
         component instead of ``kl_epsilon`` for all: a list (one per component) or a dict from component
-        names to bounds (the others keep ``kl_epsilon``; so does the cost's E-step). In MO-MPO
+        names to bounds (the others keep ``kl_epsilon``, or the dict's ``"*"`` entry, so that
+        ``{"task": 0.1, "*": 0.01}`` states the same preference on every env with a ``task`` component;
+        the cost's E-step keeps ``kl_epsilon``). In MO-MPO
         the relative sizes of these bounds are how a user states preferences between objectives: a
         component with a smaller bound moves the policy less per update, whatever the scale of its Q
         (Abdolmaleki et al. 2020, Sec. 4). ``None``: ``kl_epsilon`` for every component
