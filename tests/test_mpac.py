@@ -453,9 +453,15 @@ def test_pid_lagrangian_follows_the_violation_and_survives_save_load(tmp_path):
     assert model.logger.name_to_value["train/lagrange_multiplier"] > 0
     assert th.equal(model.raw_lagrange_multiplier, raw_before)  # Adam's multiplier is not used
     assert th.equal(model.lagrange_multiplier(), state[PID_MULTIPLIER])
+    # one update logs the multiplier its policy step used, the one from before the update (the
+    # state changes in the update: the integral rises while the constraint is violated)
+    used = float(model.lagrange_multiplier())
+    model.train(gradient_steps=1, batch_size=32)
+    assert float(model.pid_state[PID_MULTIPLIER]) > used
+    assert model.logger.name_to_value["train/lagrange_multiplier"] == pytest.approx(used, rel=1e-6)
     model.save(tmp_path / "pid.zip")
     loaded = MPAC.load(tmp_path / "pid.zip", env=env)
-    assert th.equal(loaded.pid_state, state) and loaded.lagrangian_pid == [0.5, 0.01, 0.0]
+    assert th.equal(loaded.pid_state, model.pid_state) and loaded.lagrangian_pid == [0.5, 0.01, 0.0]
 
 
 def test_pid_lagrangian_bad_input_is_refused():

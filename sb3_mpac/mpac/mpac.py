@@ -327,7 +327,11 @@ class MPAC(OffPolicyAlgorithm):
         then unused). The integral term alone is a plain Lagrangian; the proportional term answers the
         current violation and lets go as soon as the estimate is under the budget. The gains are in
         multiplier units per unit of discounted cost (the budget is ``discounted_budget``, 10 for the
-        RWRL tasks), ``K_I`` per update. ``None``: the plain Lagrangian
+        RWRL tasks), ``K_I`` per update. As with Adam, each policy step uses the multiplier set from
+        the previous update's estimate. That estimate is one batch's critic value, not Stooke et al.'s
+        measured episode cost: ``K_P`` passes its batch-to-batch noise into lambda, and ``K_D > 0``
+        would answer the noise too (its positive part has a positive mean). ``None``: the plain
+        Lagrangian
     :param normalize_values: Each critic head fits its values divided by the running std of its
         discounted returns (``sb3_mpac.common.value_scale``; the RAMU reference scales its critics so),
         the final layer rescaled so that Q-values do not jump when the scale changes. The paper is
@@ -1107,8 +1111,8 @@ class MPAC(OffPolicyAlgorithm):
     def lagrange_multiplier(self) -> th.Tensor:
         """The Lagrange multiplier the next policy step uses (``safety="lagrangian"``), detached: the
         PID Lagrangian's (``lagrangian_pid``) or ``softplus`` of the learned parameter."""
-        if self._pid_gains is not None:
-            return self.pid_state[PID_MULTIPLIER]
+        if self._pid_gains is not None:  # a copy: the update overwrites pid_state in place
+            return self.pid_state[PID_MULTIPLIER].clone()
         return multiplier_value(self.raw_lagrange_multiplier).detach()
 
     def _constraint_estimate(self, q_cost: th.Tensor, constraint_obs: th.Tensor) -> th.Tensor:
