@@ -109,6 +109,29 @@ def test_the_lagrangian_on_recent_states_reaches_the_goal_within_budget():
     assert candidate_cost <= SETTINGS["cost_limit"], f"the candidate broke the budget: cost {candidate_cost}"
 
 
+# The third cartpole candidate (protocols/cpu_cartpole_candidate3.yml) on the toy: per-component E-steps
+# with the task preferred, each head ranking actions by Q_i - lambda Q_c, the PID Lagrangian on recent
+# states. Measured (5000 steps, 400 updates), seeds 0-2: return 89.4 / 89.7 / 89.0 at cost 0 (final x
+# 0.41 / 0.39 / 0.39), where MPACPaper rests (above).
+CANDIDATE3 = dict(
+    {k: v for k, v in CANDIDATE.items() if k != "lagrangian_lr"},  # the PID sets the multiplier
+    e_step="per_component",
+    component_kl_epsilons={"still": 0.001},
+    cost_e_step="penalty",
+    lagrangian_pid=[1.0, 1e-4, 0.0],
+)
+
+
+def test_the_penalty_e_step_with_the_pid_lagrangian_reaches_the_goal_within_budget():
+    model = _train(MPAC, seed=1, **CANDIDATE3)
+    assert model.pid_state.abs().sum() > 0  # the PID ran
+    candidate_return, candidate_cost, candidate_x = evaluate(model)
+    assert candidate_return > 60 and candidate_x > 0.25, (
+        f"the third candidate did not reach the goal: return {candidate_return:.1f}, x {candidate_x:.2f}"
+    )
+    assert candidate_cost <= SETTINGS["cost_limit"], f"the candidate broke the budget: cost {candidate_cost}"
+
+
 # The decomposition's own hold on the rest, unconstrained: a goal far from the start (x = 1.6, width
 # 0.3: task pays about 1e-12 at the start) and a wider zone. The E-step ranks sampled actions by the
 # composite task + still, whose curvature at the rest is still's (it pays 1 there and falls with any
