@@ -473,3 +473,32 @@ def test_pid_lagrangian_bad_input_is_refused():
         tiny(safety="lagrangian", lagrangian_pid=[0.1, -0.01, 0.0])
     with pytest.raises(HyperparameterError, match="needs safety='lagrangian'"):
         tiny(safety="crpo", lagrangian_pid=[0.1, 0.01, 0.0])
+
+
+@pytest.mark.parametrize("cost_e_step", ["mixture", "penalty"])
+def test_per_component_temperatures_are_logged_and_the_unused_cost_e_step_is_not_solved(cost_e_step):
+    model = tiny(safety="lagrangian", e_step="per_component", cost_e_step=cost_e_step, init_temperature=3.0)
+    model.learn(250)
+    logged = model.logger.name_to_value
+    names = [*model.component_names, "cost"]
+    per_head = [logged[f"train/temperature_{name}"] for name in names]
+    assert all(value > 0 for value in per_head)
+    # The reward heads' temperatures are solved in both modes
+    assert all(value != pytest.approx(3.0) for value in per_head[:-1])
+    if cost_e_step == "penalty":
+        # The reward heads rank by Q_i - lambda Q_c: the cost's own E-step is neither solved nor in the mean
+        assert float(model.temperature[-1]) == 3.0
+        assert logged["train/temperature"] == pytest.approx(np.mean(per_head[:-1]), rel=1e-4)
+    else:
+        assert float(model.temperature[-1]) != 3.0
+        assert logged["train/temperature"] == pytest.approx(np.mean(per_head), rel=1e-4)
+
+
+def test_composite_e_step_logs_no_per_component_temperatures():
+    model = tiny()
+    model.learn(150)
+    assert not [
+        key
+        for key in model.logger.name_to_value
+        if key.startswith("train/temperature_") and key != "train/temperature_penalty"
+    ]

@@ -833,6 +833,8 @@ class MPAC(OffPolicyAlgorithm):
             names.append("cost_mode_fraction")
         elif self.safety == "lagrangian":
             names.append("lagrange_multiplier")
+        if self.e_step == "per_component":  # each E-step's own temperature
+            names += [f"temperature_{name}" for name in [*self.component_names, "cost"]]
         names += [f"phi_{name}" for name in self.component_names]
         names += [f"q_{name}_mean" for name in [*self.component_names, "cost"]]
         return names
@@ -1194,7 +1196,7 @@ class MPAC(OffPolicyAlgorithm):
                 self.lagrange_optimizer.step()
         scalars = [
             actor_loss.detach(),
-            self.temperature.mean(),
+            self._temperature_in_use(),
             self.temperature_penalty,
             dual_value(self.raw_dual_kl_mean).detach().mean(),
             dual_value(self.raw_dual_kl_std).detach().mean(),
@@ -1204,7 +1206,21 @@ class MPAC(OffPolicyAlgorithm):
             cost_estimate,
             *safety_stat,
         ]
+        if self.e_step == "per_component":
+            scalars += list(self.temperature.unbind())
         return th.stack(scalars)
+
+    def _cost_e_step_in_use(self) -> bool:
+        """Whether ``e_step="per_component"`` solves (and uses) the cost's own E-step: not with the
+        Lagrangian's ``cost_e_step="penalty"``, whose reward heads rank by ``Q_i - lambda Q_c``."""
+        return not (self.safety == "lagrangian" and self.cost_e_step == "penalty")
+
+    def _temperature_in_use(self) -> th.Tensor:
+        """``train/temperature``: the composite E-step's temperature, or the mean of the per-component
+        E-steps' temperatures that the policy step uses (the cost's only where its E-step is solved)."""
+        if self.e_step == "per_component" and not self._cost_e_step_in_use():
+            return self.temperature[:-1].mean()
+        return self.temperature.mean()
 
     @staticmethod
     def _safe_objective(
@@ -1240,8 +1256,19 @@ class MPAC(OffPolicyAlgorithm):
         :param multiplier: the Lagrange multiplier, or None
         """
         rewards = q[:-1]
-        if multiplier is not None and self.cost_e_step == "penalty":
-            rewards = rewards - multiplier * q[-1:]  # each component's Lagrangian, Q_i - lambda Q_c
+        if not self._cost_e_step_in_use():
+            # each component's Lagrangian, Q_i - lambda Q_c; the cost's own E-step is not solved
+            # (its temperature keeps its last value)
+            rewards = rewards - multiplier * q[-1:]
+            m = rewards.shape[0]
+            temperatures = solve_temperatures(
+                th.cat([rewards, penalty.unsqueeze(0)]),
+                (*self._component_epsilons, self.action_penalty_epsilon),
+                th.cat([self.temperature[:m], self.temperature_penalty.view(1)]),
+            )
+            self.temperature[:m].copy_(temperatures[:m])
+            self.temperature_penalty.copy_(temperatures[m])
+            return mixture_e_step_weights(rewards, temperatures[:m], phi)
         objectives = th.cat([rewards, -q[-1:]], dim=0)  # (m + 1, N, B): rewards up, cost down
         n_obj = objectives.shape[0]
         temperatures = solve_temperatures(
