@@ -16,9 +16,10 @@ schedule). Tasks:
   steps, CRPO with ``cost_limit=0``, i.e. always minimizing cost, and tau 0.02, to 40k);
 - ``walker_walk``, ``walker_run``, ``quadruped_walk``, ``quadruped_run``: the calibration of the other
   four RWRL tasks, SAC and MPO at the CPU tables' settings (2 x 64, 500 updates per 1000 steps, 100k
-  steps), return and episode cost every 20k steps; the target is MPO >= 0.9 x SAC's mean return at 100k.
-  Not part of the default ``--tasks`` (about an hour per MPO run on one core):
-  ``--tasks walker_walk,walker_run --seeds 0,1,2``.
+  steps), return and episode cost every 20k steps; the target is MPO >= 0.9 x SAC's mean return at 100k,
+  and where MPO falls short, the one other configuration the calibration rule allows, ``--methods
+  mpo_tau`` (tau 0.02), judged the same way. Not part of the default ``--tasks`` (about an hour per MPO
+  run on one core): ``--tasks walker_walk,walker_run --seeds 0,1,2``.
 
 Each job (task x method x seed) writes ``<out>/<task>/<method>_seed<k>.json``; a rerun skips the jobs
 whose file exists. At the end one table per task (mean and spread over seeds at every evaluation), the
@@ -113,11 +114,12 @@ TASKS = {
         method_settings=dict(crpo=dict(tau=0.02)),
     ),
 }
-#: The calibration of the other four RWRL tasks: SAC and MPO only, the CPU tables' ratio (500 updates
-#: per 1000 steps) and networks, 100k steps; return and episode cost at every evaluation, so that it
-#: shows whether the budget (100) binds for the unconstrained policies
+#: The calibration of the other four RWRL tasks: SAC and MPO, the CPU tables' ratio (500 updates per
+#: 1000 steps) and networks, 100k steps; return and episode cost at every evaluation, so that it shows
+#: whether the budget (100) binds for the unconstrained policies. ``mpo_tau`` (run only when named) is
+#: the calibration rule's one other configuration for a task where MPO falls short of SAC
 RWRL_CALIBRATION = {
-    name: Task(env_id, 100_000, 20_000, 3, ("sac", "mpo"), dict(LARGE, gamma=0.99))
+    name: Task(env_id, 100_000, 20_000, 3, ("sac", "mpo", "mpo_tau"), dict(LARGE, gamma=0.99))
     for name, env_id in (
         ("walker_walk", "WalkerWalk-RWRL"),
         ("walker_run", "WalkerRun-RWRL"),
@@ -362,17 +364,24 @@ def targets(out: Path) -> list[tuple[str, bool | None, str]]:
         checks.append(("Cartpole: MPO >= 0.9 x SAC at 100k (mean of seeds)", None, "not run"))
 
     for name, task in RWRL_CALIBRATION.items():
-        mpo, sac = runs(name, "mpo"), runs(name, "sac")
-        what = f"{task.env_id}: MPO >= {CALIBRATION_RATIO} x SAC at {task.steps // 1000}k (mean of seeds)"
-        a = [value_at(r, task.steps) for r in mpo]
-        b = [value_at(r, task.steps) for r in sac]
-        if not mpo or not sac or None in a or None in b:
-            checks.append((what, None, "not run" if not mpo or not sac else "runs shorter"))
-            continue
-        costs = {m: [value_at(r, task.steps, column=2) for r in rs] for m, rs in (("MPO", mpo), ("SAC", sac))}
-        binds = ", ".join(f"{m} costs {np.round(c, 0).tolist()}" for m, c in costs.items())
-        measured = f"MPO {np.mean(a):.1f}, SAC {np.mean(b):.1f}; {binds} (budget 100)"
-        checks.append((what, float(np.mean(a)) >= CALIBRATION_RATIO * float(np.mean(b)), measured))
+        for method in ("mpo", "mpo_tau"):
+            mpo, sac = runs(name, method), runs(name, "sac")
+            label = "MPO" if method == "mpo" else LABELS[method]
+            if method != "mpo" and not mpo:
+                continue  # the fallback configuration: listed once it has run
+            at = f"{task.steps // 1000}k"
+            what = f"{task.env_id}: {label} >= {CALIBRATION_RATIO} x SAC at {at} (mean of seeds)"
+            a = [value_at(r, task.steps) for r in mpo]
+            b = [value_at(r, task.steps) for r in sac]
+            if not mpo or not sac or None in a or None in b:
+                checks.append((what, None, "not run" if not mpo or not sac else "runs shorter"))
+                continue
+            pairs = ((label, mpo), ("SAC", sac))
+            costs = {m: [value_at(r, task.steps, column=2) for r in rs] for m, rs in pairs}
+            binds = ", ".join(f"{m} costs {np.round(c, 0).tolist()}" for m, c in costs.items())
+            measured = f"{label} {np.mean(a):.1f}, SAC {np.mean(b):.1f}; {binds} (budget 100)"
+            ok = float(np.mean(a)) >= CALIBRATION_RATIO * float(np.mean(b))
+            checks.append((what, judged(ok, mpo) if method != "mpo" else ok, measured))
 
     every = [
         r for task in TASKS if (out / task).exists() for rs in load_results(out, task).values() for r in rs

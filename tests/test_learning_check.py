@@ -71,3 +71,31 @@ def test_report_only_prints_what_is_there_and_runs_nothing(tmp_path, monkeypatch
     assert "[FAIL] Pendulum: MPO >= -200 by 10k steps, every seed: [-150.0, -120.0, -250.0]" in report()
     write(2, -110.0)
     assert "[PASS] Pendulum" in report()
+
+
+def test_the_calibrations_fallback_mpo_is_judged_beside_sac_once_its_seeds_have_run(tmp_path):
+    (tmp_path / "walker_walk").mkdir()
+
+    def write(method: str, seed: int, value: float) -> None:
+        curve = [[100_000, value, 150.0, 1.0]]
+        run = dict(task="walker_walk", method=method, seed=seed, curve=curve, error=None)
+        run |= dict(cost_estimate_max=0.0, cost_estimate_bound=100.0)
+        (tmp_path / "walker_walk" / f"{method}_seed{seed}.json").write_text(json.dumps(run))
+
+    def verdicts() -> dict[str, bool | None]:
+        return {
+            what.split(":")[1].strip(): ok for what, ok, _ in lc.targets(tmp_path) if "WalkerWalk" in what
+        }
+
+    for seed, (sac, mpo) in enumerate([(100.0, 300.0), (300.0, 100.0), (600.0, 200.0)]):
+        write("sac", seed, sac)
+        write("mpo", seed, mpo)
+    assert verdicts() == {"MPO >= 0.9 x SAC at 100k (mean of seeds)": False}  # 200 < 0.9 x 333
+    assert lc.method_kwargs("mpo_tau", lc.TASKS["walker_walk"])["tau"] == 0.02
+    write("mpo_tau", 0, 400.0)
+    tau = "MPO (tau 0.02) >= 0.9 x SAC at 100k (mean of seeds)"
+    assert verdicts()[tau] is None  # one seed of three
+    write("mpo_tau", 1, 300.0)
+    write("mpo_tau", 2, 300.0)
+    assert verdicts()[tau] is True  # 333 >= 0.9 x 333
+    assert "mpo_tau" in lc.table("walker_walk", lc.load_results(tmp_path, "walker_walk"))
