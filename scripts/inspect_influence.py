@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -76,15 +77,26 @@ def influence_table(model: MPAC, states: np.ndarray, sums: np.ndarray) -> str:
     return "\n".join(lines)
 
 
-def e_step_table(model: MPAC, states: np.ndarray, n_actions: int | None = None, seed: int = 0) -> str:
+def e_step_table(
+    model: MPAC,
+    states: np.ndarray,
+    n_actions: int | None = None,
+    seed: int = 0,
+    mixture_bounds: Sequence[Any] = (),
+) -> str:
     """
     Per reward head, the composite and the per-component mixture at ``states``: the mean spread (std)
     of the values over ``n_actions`` actions from the target policy (default the model's
     ``n_action_samples``) and the mean distance of the E-step's weighted mean action from the
     policy's mean, with the model's ``kl_epsilon``, as a markdown table.
+
+    :param mixture_bounds: other per-component KL bounds (each as ``component_kl_epsilons`` takes them:
+        a list or a dict, ``{"task": 0.1, "*": 0.001}``), one more mixture row each, at the same states
+        and actions: how far the policy step would move the mean with those bounds
     """
     import torch as th
 
+    from sb3_mpac.common.arguments import per_component
     from sb3_mpac.common.influence import composite_q
     from sb3_mpac.common.mpo import e_step_weights, mixture_e_step_weights, solve_temperatures
 
@@ -120,6 +132,10 @@ def e_step_table(model: MPAC, states: np.ndarray, n_actions: int | None = None, 
         label += " (KL bounds " + ", ".join(f"{b:g}" for b in bounds) + ")"
         mixture_etas = solve(q, bounds)
     rows.append((label, None, shift(mixture_e_step_weights(q, mixture_etas, phi))))
+    for spec in mixture_bounds:
+        other = per_component("--mixture-bounds", spec, names, model.kl_epsilon)
+        label = "per-component mixture (KL bounds " + ", ".join(f"{b:g}" for b in other) + ")"
+        rows.append((label, None, shift(mixture_e_step_weights(q, solve(q, other), phi))))
     cost_row = ("cost (-Q_c)", -q_cost, shift(e_step_weights(-q_cost, solve(-q_cost[None])[0])))
     rows.append(cost_row)
     step_label, step_weights = policy_step(model, q_all, phi, actions, obs_tensor, solve)
@@ -183,6 +199,22 @@ def policy_step(
     return f"the model's policy step ({model.e_step}; {how})", weights
 
 
+def parse_bounds(text: str) -> Any:
+    """``--mixture-bounds``' YAML (a list or a mapping), or a ValueError that names it."""
+    import yaml
+
+    try:
+        spec = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise ValueError(f"--mixture-bounds {text!r} is not YAML: {error}") from None
+    if not isinstance(spec, list | dict):
+        raise ValueError(
+            f"--mixture-bounds {text!r} must be a list (one bound per component) or a mapping "
+            "from component names (or '*') to bounds"
+        )
+    return spec
+
+
 def load_model(algo: str, path: str, device: str) -> MPAC:
     """The model saved at ``path`` by the class behind the Zoo name ``algo``."""
     from sb3_mpac.zoo import algo_class
@@ -194,6 +226,7 @@ def load_model(algo: str, path: str, device: str) -> MPAC:
 
 def main(argv: list[str] | None = None) -> int:
     """Parse ``argv`` (default ``sys.argv[1:]``) and print the table."""
+    from sb3_mpac.common.arguments import per_component
     from sb3_mpac.zoo import ZOO_ALGO_NAMES
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -206,6 +239,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=1000, help="seed of the reset (default 1000)")
     parser.add_argument("--device", default="cpu", help="PyTorch device (default cpu)")
     parser.add_argument("--e-step", action="store_true", help="also the E-step table (see above)")
+    parser.add_argument(
+        "--mixture-bounds",
+        action="append",
+        default=[],
+        metavar="YAML",
+        help="with --e-step, one more mixture row with these per-component KL bounds, as "
+        "component_kl_epsilons takes them ('{task: 0.1, \"*\": 0.001}' or '[0.01, 0.01, 0.1]'); repeatable",
+    )
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
 
     import gymnasium as gym
@@ -230,6 +271,11 @@ def main(argv: list[str] | None = None) -> int:
                     f"{name} observes {loaded.observation_space}, {args.env} gives {env_space}: "
                     "was it trained on another env?"
                 )
+        bounds = [parse_bounds(text) for text in args.mixture_bounds]
+        if bounds and not args.e_step:
+            raise ValueError("--mixture-bounds adds rows to the E-step table: give --e-step too")
+        for spec in bounds:  # checked against the model's components before the episode runs
+            per_component("--mixture-bounds", spec, model.component_names, model.kl_epsilon)
         episode = episode_states(acting, args.env, args.n_timesteps, args.seed)
     except (ValueError, FileNotFoundError, gym.error.Error) as error:
         print(f"error: {error}", file=sys.stderr)
@@ -242,7 +288,7 @@ def main(argv: list[str] | None = None) -> int:
     print(influence_table(model, episode["states"], episode["vector_return"]))
     if args.e_step:
         print()
-        print(e_step_table(model, episode["states"]))
+        print(e_step_table(model, episode["states"], mixture_bounds=bounds))
     return 0
 
 
