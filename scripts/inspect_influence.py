@@ -24,6 +24,9 @@ Two more rows: the cost head's own E-step (on ``-Q_c``, towards lower cost) and 
 step with its constraint as it stands (CRPO's switch with the cost estimate over these states, or the
 Lagrange multiplier and, for the per-component mixture, the cost's share of the M-step target), so
 the table shows whether the reward heads or the cost move the policy at those states.
+``--mixture-bounds`` (repeatable) adds a mixture row for other per-component KL bounds at the same
+states and actions, e.g. ``--mixture-bounds '{task: 1.0, "*": 0.001}'``: how far, and along which
+head's direction, a policy step with those bounds would move the policy, without training it.
 """
 
 from __future__ import annotations

@@ -99,3 +99,30 @@ def test_e_step_table_shows_the_cost_and_the_models_own_policy_step(tmp_path, ca
     assert any("per-component penalty" in name for name in penalty)
     crpo = table("crpo", safety="crpo")
     assert any(re.search(r"CRPO: (cost|reward) mode, estimate [-\d.e]+ vs budget", name) for name in crpo)
+
+
+def test_mixture_bounds_add_rows_and_the_models_own_bounds_reproduce_its_row(tmp_path, capsys):
+    script = load_script("inspect_influence")
+    _, path = saved(tmp_path, MPAC, "mpac", e_step="per_component", component_kl_epsilons=[0.1, 0.01])
+    argv = ["--algo", "mpac", "--model", path, "--env", "SafePointMass-v0", "-n", "30", "--e-step"]
+    bounds = ["--mixture-bounds", "[0.1, 0.01]", "--mixture-bounds", "{goal: 1.0, '*': 0.001}"]
+    assert script.main([*argv, *bounds]) == 0
+    out = capsys.readouterr().out
+    mixtures = [line for line in out.splitlines() if line.startswith("| per-component mixture (KL bounds")]
+    # the model's own row, the same bounds again (identical cells) and the new bounds
+    assert [line.split(" | ")[0] for line in mixtures] == [
+        "| per-component mixture (KL bounds 0.1, 0.01)",
+        "| per-component mixture (KL bounds 0.1, 0.01)",
+        "| per-component mixture (KL bounds 1, 0.001)",
+    ]
+    assert mixtures[0] == mixtures[1] and mixtures[2] != mixtures[0]
+    # a larger bound on the goal moves the mean further along the goal head's own shift
+    goal_cos = [float(line.split(" | ")[3]) for line in mixtures]
+    assert goal_cos[2] > goal_cos[0]
+    # bad bounds are named, with what is valid, before the episode runs
+    assert script.main([*argv, "--mixture-bounds", "{speed: 0.1}"]) == 2
+    assert "'speed'" in capsys.readouterr().err
+    assert script.main([*argv, "--mixture-bounds", "0.1"]) == 2
+    assert "must be a list" in capsys.readouterr().err
+    assert script.main([*argv[:-1], "--mixture-bounds", "[0.1, 0.1]"]) == 2
+    assert "give --e-step too" in capsys.readouterr().err
