@@ -1257,9 +1257,10 @@ class MPAC(OffPolicyAlgorithm):
         """
         rewards = q[:-1]
         if not self._cost_e_step_in_use():
-            # each component's Lagrangian, Q_i - lambda Q_c; the cost's own E-step is not solved
-            # (its temperature keeps its last value)
-            rewards = rewards - multiplier * q[-1:]
+            # each component's Lagrangian, Q_i - lambda Q_c (the rewards alone without a multiplier);
+            # the cost's own E-step is not solved (its temperature keeps its last value)
+            if multiplier is not None:
+                rewards = rewards - multiplier * q[-1:]
             m = rewards.shape[0]
             temperatures = solve_temperatures(
                 th.cat([rewards, penalty.unsqueeze(0)]),
