@@ -1247,7 +1247,8 @@ class MPAC(OffPolicyAlgorithm):
         reward head and one for the cost (``-Q_c``), each with its own temperature, all temperatures
         (and the action penalty's) in one solve; the reward heads' distributions mixed by ``phi(s)``.
         Under the Lagrangian the cost's distribution is mixed in with weight ``lambda / (1 + lambda)``
-        (``cost_e_step="mixture"``) or each reward head ranks by ``Q_i - lambda Q_c`` (``"penalty"``).
+        (``cost_e_step="mixture"``) or each reward head ranks by ``Q_i - lambda Q_c`` (``"penalty"``,
+        which does not solve the cost's own E-step).
 
         :param q: (H, N, B) twin-reduced values of the N sampled actions, cost head last
         :param phi: (m, B) component weights
@@ -1256,30 +1257,27 @@ class MPAC(OffPolicyAlgorithm):
         :param multiplier: the Lagrange multiplier, or None
         """
         rewards = q[:-1]
-        if not self._cost_e_step_in_use():
+        m = rewards.shape[0]
+        cost_e_step = self._cost_e_step_in_use()
+        if cost_e_step:
+            objectives = th.cat([rewards, -q[-1:]], dim=0)  # (m + 1, N, B): rewards up, cost down
+            bounds = (*self._component_epsilons, self.kl_epsilon)
+        else:
             # each component's Lagrangian, Q_i - lambda Q_c (the rewards alone without a multiplier);
             # the cost's own E-step is not solved (its temperature keeps its last value)
-            if multiplier is not None:
-                rewards = rewards - multiplier * q[-1:]
-            m = rewards.shape[0]
-            temperatures = solve_temperatures(
-                th.cat([rewards, penalty.unsqueeze(0)]),
-                (*self._component_epsilons, self.action_penalty_epsilon),
-                th.cat([self.temperature[:m], self.temperature_penalty.view(1)]),
-            )
-            self.temperature[:m].copy_(temperatures[:m])
-            self.temperature_penalty.copy_(temperatures[m])
-            return mixture_e_step_weights(rewards, temperatures[:m], phi)
-        objectives = th.cat([rewards, -q[-1:]], dim=0)  # (m + 1, N, B): rewards up, cost down
+            objectives = rewards if multiplier is None else rewards - multiplier * q[-1:]
+            bounds = self._component_epsilons
         n_obj = objectives.shape[0]
         temperatures = solve_temperatures(
             th.cat([objectives, penalty.unsqueeze(0)]),
-            (*self._component_epsilons, self.kl_epsilon, self.action_penalty_epsilon),
-            th.cat([self.temperature, self.temperature_penalty.view(1)]),
+            (*bounds, self.action_penalty_epsilon),
+            th.cat([self.temperature[:n_obj], self.temperature_penalty.view(1)]),
         )
-        self.temperature.copy_(temperatures[:n_obj])
+        self.temperature[:n_obj].copy_(temperatures[:n_obj])
         self.temperature_penalty.copy_(temperatures[n_obj])
-        reward_weights = mixture_e_step_weights(objectives[:-1], temperatures[: n_obj - 1], phi)
+        reward_weights = mixture_e_step_weights(objectives[:m], temperatures[:m], phi)
+        if not cost_e_step:
+            return reward_weights
         cost_weights = e_step_weights(objectives[-1], temperatures[n_obj - 1])
         if use_cost is not None:
             return th.where(use_cost, cost_weights, reward_weights)
