@@ -5,7 +5,8 @@ Example::
     python scripts/report.py runs/results -o runs/report
 
 Writes ``table1.md``, ``table1.csv``, ``ranks.csv``, ``nominal.csv`` (each seed at the unperturbed
-value), ``paper_comparison.md`` (Table 1 beside the paper's), ``report.md`` and the figures
+value), ``table1_per_task.csv`` (with several envs: each env's Table 1 alone, also in ``report.md``),
+``paper_comparison.md`` (Table 1 beside the paper's), ``report.md`` and the figures
 (``fig1_iqm.png``, ``fig2_rank_distribution.png``, ``fig3_dynamic_vs_fixed.png`` when the
 results hold a dynamic/fixed pair, ``fig4_robustness.png``, ``fig5_rank_by_env.png``).
 See :mod:`sb3_mpac.evaluation.report` for the statistics.

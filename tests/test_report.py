@@ -131,6 +131,38 @@ def test_known_safety_normalization_iqm_and_every_figure(results, tmp_path):
     assert len(ranks) == 3 * 5
 
 
+def test_per_task_tables_summarize_each_env_alone(results, tmp_path):
+    """MPAC's EnvA cells have normalized returns 1..6 (IQM of 6 trims one from each end: 3.5) and half
+    their episodes over budget (50% safe); EnvB's 7..10 (IQM 8.5), all safe. The aggregate stays 5.5."""
+    import pandas as pd
+
+    out = make_report(results, tmp_path / "report", reps=200)
+    per_task = pd.read_csv(out["files"]["per_task_csv"]).set_index(["env", "label"])
+    assert per_task.loc[("EnvA", "mpac"), "reward_norm_iqm"] == pytest.approx(3.5)
+    assert per_task.loc[("EnvB", "mpac"), "reward_norm_iqm"] == pytest.approx(8.5)
+    assert per_task.loc[("EnvA", "mpac"), "safety_rate_pct"] == pytest.approx(50.0)
+    assert per_task.loc[("EnvB", "mpac"), "safety_rate_pct"] == pytest.approx(100.0)
+    assert per_task.loc[("EnvA", "mpac_fixed"), "reward_norm_iqm"] == pytest.approx(0.5)
+    assert per_task.loc[("EnvA", "mpac"), "n_cells"] == 6 and per_task.loc[("EnvB", "mpac"), "n_cells"] == 4
+    assert out["table"].set_index("label").loc["mpac", "reward_norm_iqm"] == pytest.approx(5.5)
+    report = (tmp_path / "report" / "report.md").read_text()
+    assert report.index("## Table 1") < report.index("## Per task") < report.index("### EnvA")
+    assert report.index("### EnvA") < report.index("### EnvB") < report.index("## The nominal task")
+
+
+def test_one_env_has_no_per_task_section(results, tmp_path):
+    import pandas as pd
+
+    only_a = tmp_path / "only_a"
+    only_a.mkdir()
+    for path in results.glob("*.csv"):
+        frame = pd.read_csv(path)
+        frame[frame.env == "EnvA"].to_csv(only_a / path.name, index=False)
+    out = make_report(only_a, tmp_path / "report", reps=50)
+    assert "per_task_csv" not in out["files"]
+    assert "## Per task" not in (tmp_path / "report" / "report.md").read_text()
+
+
 def test_nominal_table_has_each_seed_at_the_unperturbed_value_and_counts_seeds_within_budget(
     results, tmp_path
 ):

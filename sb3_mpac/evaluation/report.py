@@ -696,6 +696,24 @@ def table1_markdown(summary: dict[str, MethodSummary], cost_limit: float, refere
     return "\n".join(lines)
 
 
+def per_task_tables(
+    cells: pd.DataFrame, methods: Sequence[str], reps: int = 2000, seed: int = 0
+) -> dict[str, dict[str, MethodSummary]]:
+    """
+    Table 1 of each env on its own (the aggregated table pools every env; this is the per-task view
+    beside it): the same safety rate, normalized reward and cost IQM, and CIs, from that env's cells.
+
+    :param cells: from :func:`normalize_cells`
+    :param methods: methods to summarize, in order (a method without cells on an env is left out there)
+    :return: env -> method -> summary, envs sorted by name
+    """
+    out = {}
+    for env, group in sorted(cells.groupby("env"), key=lambda item: item[0]):
+        present = [m for m in methods if (group["algo"] == m).any()]
+        out[env] = summarize(group, present, reps=reps, seed=seed)
+    return out
+
+
 def paper_comparison(summary: dict[str, MethodSummary], nominal: pd.DataFrame) -> list[str]:
     """
     Table 1 beside the paper's (:data:`PAPER_TABLE1`; empty paper cells for methods it does not list) and
@@ -805,7 +823,8 @@ def make_report(
     methods: Sequence[str] | None = None,
 ) -> dict[str, Any]:
     """
-    Table 1 (Markdown + CSV), Figures 1-5 (PNG) and ``report.md`` from results CSVs.
+    Table 1 (Markdown + CSV; with several envs also one per env), Figures 1-5 (PNG) and ``report.md``
+    from results CSVs.
 
     :param results: result files or folders
     :param out_dir: where to write
@@ -873,6 +892,19 @@ def make_report(
     if nominal and nominal_rows.empty:
         notes.append(f"nominal table: no results at the nominal values {nominal}")
 
+    per_task_lines: list[str] = []  # the report's per-task section, with more than one env
+    if len(envs) > 1:
+        per_task = per_task_tables(cells, order, reps=reps, seed=seed)
+        per_task_lines = ["## Per task", "", "Each env's cells alone, computed as Table 1 is.", ""]
+        frames = []
+        for env, env_summary in per_task.items():
+            frames.append(table1_frame(env_summary).assign(env=env))
+            per_task_lines += [f"### {env}", "", table1_markdown(env_summary, cost_limit, reference), ""]
+        files["per_task_csv"] = out / "table1_per_task.csv"
+        pd.concat(frames, ignore_index=True).to_csv(
+            files["per_task_csv"], index=False, float_format=CSV_FLOAT_FORMAT
+        )
+
     comparison = paper_comparison(summary, nominal_rows)
     files["paper_md"] = out / "paper_comparison.md"
     files["paper_md"].write_text("\n".join(comparison) + "\n")
@@ -893,6 +925,7 @@ def make_report(
         "",
         markdown,
         "",
+        *per_task_lines,
         "## The nominal task",
         "",
         "Each training seed at the unperturbed value (mean over its episodes); the last column counts",
