@@ -19,7 +19,8 @@ schedule). Tasks:
   steps), return and episode cost every 20k steps; the target is MPO >= 0.9 x SAC's mean return at 100k,
   and where MPO falls short, the one other configuration the calibration rule allows, ``--methods
   mpo_tau`` (tau 0.02), judged the same way. Not part of the default ``--tasks`` (about an hour per MPO
-  run on one core): ``--tasks walker_walk,walker_run --seeds 0,1,2``.
+  run on one core): ``--tasks walker_walk,walker_run --seeds 0,1,2``. ``walker_walk_200k``: the walker
+  walk at 200k steps, the same settings otherwise (SAC, MPO and ``mpo_tau``), judged at 200k.
 
 Each job (task x method x seed) writes ``<out>/<task>/<method>_seed<k>.json``; a rerun skips the jobs
 whose file exists. At the end one table per task (mean and spread over seeds at every evaluation), the
@@ -127,6 +128,11 @@ RWRL_CALIBRATION = {
         ("quadruped_run", "QuadrupedRun-RWRL"),
     )
 }
+#: The walker walk's longer configuration (the calibration rule's next step once both MPOs fell short of
+#: SAC at 100k): the same settings, 200k steps
+RWRL_CALIBRATION["walker_walk_200k"] = Task(
+    "WalkerWalk-RWRL", 200_000, 20_000, 3, ("sac", "mpo", "mpo_tau"), dict(LARGE, gamma=0.99)
+)
 TASKS.update(RWRL_CALIBRATION)
 #: What the package's methods must reach beside SAC on the calibration tasks (mean over seeds)
 CALIBRATION_RATIO = 0.9

@@ -84,7 +84,9 @@ def test_the_calibrations_fallback_mpo_is_judged_beside_sac_once_its_seeds_have_
 
     def verdicts() -> dict[str, bool | None]:
         return {
-            what.split(":")[1].strip(): ok for what, ok, _ in lc.targets(tmp_path) if "WalkerWalk" in what
+            what.split(":")[1].strip(): ok
+            for what, ok, _ in lc.targets(tmp_path)
+            if "WalkerWalk" in what and "at 100k" in what
         }
 
     for seed, (sac, mpo) in enumerate([(100.0, 300.0), (300.0, 100.0), (600.0, 200.0)]):
@@ -99,3 +101,23 @@ def test_the_calibrations_fallback_mpo_is_judged_beside_sac_once_its_seeds_have_
     write("mpo_tau", 2, 300.0)
     assert verdicts()[tau] is True  # 333 >= 0.9 x 333
     assert "mpo_tau" in lc.table("walker_walk", lc.load_results(tmp_path, "walker_walk"))
+
+
+def test_the_walker_walks_longer_configuration_is_judged_at_200k(tmp_path):
+    (tmp_path / "walker_walk_200k").mkdir()
+    task = lc.TASKS["walker_walk_200k"]
+    shorter = lc.TASKS["walker_walk"]
+    assert (task.env_id, task.steps, task.settings) == ("WalkerWalk-RWRL", 200_000, shorter.settings)
+
+    def write(method: str, seed: int, at_100k: float, at_200k: float) -> None:
+        curve = [[100_000, at_100k, 0.0, 1.0], [200_000, at_200k, 80.0, 2.0]]
+        run = dict(task="walker_walk_200k", method=method, seed=seed, curve=curve, error=None)
+        run |= dict(cost_estimate_max=0.0, cost_estimate_bound=100.0)
+        (tmp_path / "walker_walk_200k" / f"{method}_seed{seed}.json").write_text(json.dumps(run))
+
+    for seed in range(3):
+        write("sac", seed, 500.0, 500.0)
+        write("mpo", seed, 100.0, 460.0)  # short of SAC at 100k, within 0.9 x at 200k
+    checks = {what: (ok, measured) for what, ok, measured in lc.targets(tmp_path) if "at 200k" in what}
+    ok, measured = checks["WalkerWalk-RWRL: MPO >= 0.9 x SAC at 200k (mean of seeds)"]
+    assert ok is True and "MPO 460.0, SAC 500.0" in measured and "[80.0, 80.0, 80.0]" in measured
