@@ -1,15 +1,19 @@
 # The fifth rest-trap candidate of docs/rest_trap.md at the CPU table's full length: the fourth candidate
 # (protocols/cpu_cartpole_candidate4.yml: MPAC's critics and risk measures, the per-component penalty
 # E-step, the policy step on the task component alone, the PID Lagrangian on recent states) with the
-# proportional gain ten times smaller (lagrangian_pid [0.1, 1e-4, 0] instead of [1, 1e-4, 0]): screen 13's
-# `task_kp01` (protocols/diag_rest13.yml). The fourth candidate's seed 49 swung at 300-456 and fell to the
+# proportional gain a third (lagrangian_pid [0.3, 1e-4, 0] instead of [1, 1e-4, 0]): screen 14's
+# `task_kp03` (protocols/diag_rest14.yml). The fourth candidate's seed 49 swung at 300-456 and fell to the
 # rest at the end as its multiplier followed the cost estimate's swings around the budget.
 #
-#   python scripts/reproduce.py protocols/cpu_cartpole_candidate5.yml --dry-run
-#   python scripts/reproduce.py protocols/cpu_cartpole_candidate5.yml -o results/cpu_cartpole_candidate5 --n-jobs 2 --methods mpac_task_kp01 crpo
+# This file was first written (before screen 13's result) for K_P 0.1, screen 13's `task_kp01`; that rung
+# failed its rule (461.0 at cost 244 on seed 49: over the budget), so none of these jobs ran with it, and
+# the gain was changed to screen 14's 0.3 before its result, with the rule below unchanged.
 #
-# Run only if screen 13's task_kp01 passes its own rule (final nominal return >= 250 at cost <= 100 on
-# seed 49); this file was written (and committed) before that result was known.
+#   python scripts/reproduce.py protocols/cpu_cartpole_candidate5.yml --dry-run
+#   python scripts/reproduce.py protocols/cpu_cartpole_candidate5.yml -o results/cpu_cartpole_candidate5 --n-jobs 2 --methods mpac_task_kp03 crpo
+#
+# Run only if screen 14's task_kp03 passes its own rule (final nominal return >= 250 at cost <= 100 on
+# seed 49); this version was written (and committed) before that result was known.
 #
 # Seeds 52-54: none of 0-24, 30-34, 40-51 (every seed used so far). The scalar CRPO runs beside it.
 #
@@ -21,7 +25,7 @@
 # says what it did. (Any seed that fails (c) decides it early.) "Nominal return" is the final grid's mean
 # return at the nominal pole length (1.0), as in the CPU tables' report; the grid mean is reported beside it.
 name: cpu_cartpole_candidate5
-description: MPAC with the policy step on the task component (fixed weights [0, 0, 1]), the per-component penalty E-step and the PID Lagrangian on recent states with K_P 0.1 vs CRPO, 100k steps, seeds 52-54
+description: MPAC with the policy step on the task component (fixed weights [0, 0, 1]), the per-component penalty E-step and the PID Lagrangian on recent states with K_P 0.3 vs CRPO, 100k steps, seeds 52-54
 tasks: [CartpoleSwingup-RWRL]
 methods: [crpo]
 seeds: [52, 53, 54]
@@ -36,7 +40,7 @@ shared:
   learning_rate: 1.0e-3
 
 variants:
-  mpac_task_kp01:
+  mpac_task_kp03:
     algo: mpac
     hyperparams:
       safety: lagrangian
@@ -44,7 +48,7 @@ variants:
       e_step: per_component
       component_kl_epsilons: [0.01, 0.01, 0.1]
       cost_e_step: penalty
-      lagrangian_pid: [0.1, 1.0e-4, 0.0]
+      lagrangian_pid: [0.3, 1.0e-4, 0.0]
       weighting: fixed
       fixed_weights: [0.0, 0.0, 1.0]
 
