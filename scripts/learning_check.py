@@ -530,7 +530,9 @@ def main() -> None:
     for description, passed, measured in targets(out):
         mark = "not run" if passed is None else ("PASS" if passed else "FAIL")
         print(f"- [{mark}] {description}: {measured}")
-    print(f"\nFigure: {plot(out, task_names)}")
+    # every task with results in the folder, not only this run's: the figure is the folder's
+    shown = [t for t in TASKS if (out / t).is_dir() and any((out / t).glob("*_seed*.json"))]
+    print(f"\nFigure: {plot(out, shown or task_names)}")
 
 
 if __name__ == "__main__":
