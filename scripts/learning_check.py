@@ -531,7 +531,7 @@ def main() -> None:
         mark = "not run" if passed is None else ("PASS" if passed else "FAIL")
         print(f"- [{mark}] {description}: {measured}")
     # every task with results in the folder, not only this run's: the figure is the folder's
-    shown = [t for t in TASKS if (out / t).is_dir() and any((out / t).glob("*_seed*.json"))]
+    shown = [t for t in TASKS if load_results(out, t)]
     print(f"\nFigure: {plot(out, shown or task_names)}")
 
 

@@ -708,7 +708,7 @@ def per_task_tables(
     :return: env -> method -> summary, envs sorted by name
     """
     out = {}
-    for env, group in sorted(cells.groupby("env"), key=lambda item: item[0]):
+    for env, group in cells.groupby("env"):  # groupby sorts the envs by name
         present = [m for m in methods if (group["algo"] == m).any()]
         out[env] = summarize(group, present, reps=reps, seed=seed)
     return out
