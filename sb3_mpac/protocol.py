@@ -23,6 +23,8 @@ The format (every key but ``tasks``, ``methods``, ``seeds`` and ``n_timesteps`` 
         algo: mpac
         hyperparams: {weighting: fixed}
         seeds: 1                    # default: the protocol's seeds
+      # a variant may take an algo's own name (e.g. ``mpac``) when it has that algo and the algo is
+      # not in ``methods``: that algo's row, run with the overrides
     training:                       # Zoo flags of every run (defaults: the paper's, Table 2)
       eval_freq: 10000              # -1: no evaluation during training
       eval_episodes: 3
@@ -588,8 +590,17 @@ def parse_protocol(data: Any, path: str | Path = "<protocol>") -> Protocol:
                 where, "a variant's name must be lower case letters, digits and _, starting with a letter"
             )
             continue
-        if label in ZOO_ALGO_NAMES or label in [m.label for m in methods]:
+        if label in [m.label for m in methods]:
             check.add(where, f"the name {label!r} is taken by a method; give the variant its own name")
+            continue
+        if label in ZOO_ALGO_NAMES and (not isinstance(spec, dict) or spec.get("algo") != label):
+            # an algo's own name is its row: a variant may take it (configured) only on that algo
+            algo_given = spec.get("algo") if isinstance(spec, dict) else None
+            check.add(
+                where,
+                f"the name {label!r} is an algo's: a variant of that name must have algo {label!r} "
+                f"(got {algo_given!r}); give the variant its own name",
+            )
             continue
         if not isinstance(spec, dict):
             check.add(where, f"must be a mapping with keys {', '.join(VARIANT_KEYS)}, got {spec!r}")

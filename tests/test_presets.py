@@ -96,9 +96,46 @@ def test_each_class_logs_tensorboard_under_its_own_name(tmp_path):
     pytest.importorskip("tensorboard")
     for cls in (MPO, CRPO, MPAC):
         model = cls(
-            "MlpPolicy", "SafePointMass-v0", learning_starts=20, train_freq=20, gradient_steps=1,
-            batch_size=8, n_action_samples=4, policy_kwargs={"net_arch": [8]}, tensorboard_log=str(tmp_path),
+            "MlpPolicy",
+            "SafePointMass-v0",
+            learning_starts=20,
+            train_freq=20,
+            gradient_steps=1,
+            batch_size=8,
+            n_action_samples=4,
+            policy_kwargs={"net_arch": [8]},
+            tensorboard_log=str(tmp_path),
             seed=0,
         )
         model.learn(40)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["CRPO_1", "MPAC_1", "MPO_1"]
+
+
+def test_recommended_options_are_the_chosen_candidate_and_the_next_tables_mpac():
+    """RECOMMENDED_OPTIONS: what the fifth candidate's protocol ran and the v2 table's ``mpac`` runs."""
+    from pathlib import Path
+
+    from sb3_mpac.mpac.presets import RECOMMENDED_OPTIONS
+    from sb3_mpac.protocol import load_protocol
+
+    root = Path(__file__).resolve().parent.parent
+    options = RECOMMENDED_OPTIONS["CartpoleSwingup-RWRL"]
+
+    def variant(protocol: str, label: str) -> dict:
+        methods = {m.label: m for m in load_protocol(root / "protocols" / protocol).methods}
+        return methods[label].hyperparams
+
+    assert variant("cpu_cartpole_candidate5.yml", "mpac_task_kp03") == options
+    assert variant("cpu_cartpole_v2.yml", "mpac") == options
+    for label, change in [
+        ("mpac_nonrobust", {"robust": False}),
+        ("mpac_cost_expectation", {"cost_risk": "expectation"}),
+    ]:
+        assert variant("cpu_cartpole_v2.yml", label) == {**options, **change}, label
+    influence = {k: v for k, v in options.items() if k != "fixed_weights"}
+    assert variant("cpu_cartpole_v2.yml", "mpac_influence") == {**influence, "weighting": "influence"}
+
+    model = MPAC("MlpPolicy", gym.make("CartpoleSwingup-RWRL"), **TINY, **options)
+    assert model.safety == "lagrangian" and model.weighting == "fixed"
+    assert model.lagrangian_pid == [0.3, 1.0e-4, 0.0] and model.e_step == "per_component"
+    assert th.allclose(model._fixed_phi, th.tensor([0.0, 0.0, 1.0]))

@@ -158,6 +158,27 @@ def test_protocol_errors_name_the_key_the_value_and_what_is_valid(tmp_path):
         load_protocol(tmp_path / "bad.yml")
 
 
+def test_a_variant_may_take_its_own_algos_name_when_that_algo_is_not_a_method(tmp_path):
+    # the configured row of an algo (e.g. the recommended ``mpac`` beside ``mpac_paper``)
+    data = {
+        **TINY,
+        "methods": ["mpo"],
+        "variants": {"mpac": {"algo": "mpac", "hyperparams": {"robust": False}}},
+    }
+    methods = {m.label: m for m in parse_protocol(data, tmp_path / "p.yml").methods}
+    assert methods["mpac"].algo == "mpac" and methods["mpac"].hyperparams == {"robust": False}
+    # but not another algo's name, nor a name the methods list has
+    message = problems({**TINY, "variants": {"crpo": {"algo": "mpo"}}}, tmp_path)
+    assert (
+        "variants.crpo: the name 'crpo' is an algo's: a variant of that name must have algo 'crpo'" in message
+    )
+    assert "(got 'mpo')" in message
+    message = problems(
+        {**TINY, "variants": {"mpo": {"algo": "mpo", "hyperparams": {"robust": True}}}}, tmp_path
+    )
+    assert "variants.mpo: the name 'mpo' is taken by a method" in message
+
+
 def test_bad_protocol_on_the_command_line_is_exit_2_with_the_message(tmp_path, capsys):
     path = write_protocol(tmp_path / "p.yml", seeds="five")
     assert load_script("reproduce").main([str(path), "--dry-run"]) == 2

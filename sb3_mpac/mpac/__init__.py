@@ -2,6 +2,16 @@
 
 from sb3_mpac.mpac.mpac import MPAC
 from sb3_mpac.mpac.policies import MlpPolicy, MPACPolicy
-from sb3_mpac.mpac.presets import CRPO, MPO, RAMU, MPACPaper, VDSafe
+from sb3_mpac.mpac.presets import CRPO, MPO, RAMU, RECOMMENDED_OPTIONS, MPACPaper, VDSafe
 
-__all__ = ["CRPO", "MPAC", "MPO", "RAMU", "MPACPaper", "MPACPolicy", "MlpPolicy", "VDSafe"]
+__all__ = [
+    "CRPO",
+    "MPAC",
+    "MPO",
+    "RAMU",
+    "RECOMMENDED_OPTIONS",
+    "MPACPaper",
+    "MPACPolicy",
+    "MlpPolicy",
+    "VDSafe",
+]
