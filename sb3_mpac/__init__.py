@@ -14,8 +14,8 @@ if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
 
 from sb3_mpac import envs  # noqa: E402, F401  (registers the RWRL ids)
 from sb3_mpac.common.guard import DivergenceError  # noqa: E402
-from sb3_mpac.mpac import CRPO, MPAC, MPO, RAMU, MPACPaper, VDSafe  # noqa: E402
+from sb3_mpac.mpac import CRPO, MPAC, MPO, RAMU, RECOMMENDED_OPTIONS, MPACPaper, VDSafe  # noqa: E402
 
-__all__ = ["CRPO", "MPAC", "MPO", "RAMU", "DivergenceError", "MPACPaper", "VDSafe"]
+__all__ = ["CRPO", "MPAC", "MPO", "RAMU", "RECOMMENDED_OPTIONS", "DivergenceError", "MPACPaper", "VDSafe"]
 
 __version__ = "0.1.0"
