@@ -15,6 +15,7 @@ from sb3_mpac.evaluation.perturbed import BASE_COLUMNS
 from sb3_mpac.evaluation.report import (
     FIGURES,
     episode_cells,
+    fixed_weight_pairs,
     load_results,
     make_report,
     nominal_table,
@@ -328,3 +329,12 @@ def test_figures_say_what_the_reference_tick_and_rank_1_mean(results, tmp_path):
     ]
     assert axes[0].get_ylabel() == axes[2].get_ylabel() == "fraction of perturbation values"
     assert axes[1].get_legend().get_title().get_text() == "rank (1 = best)"
+
+
+def test_figure_3_pairs_dynamic_with_fixed_weights_by_label():
+    # <name>_fixed is the fixed-weight twin of <name>; <name>_influence the dynamic twin of <name>
+    assert fixed_weight_pairs(["mpo", "mpac", "mpac_fixed", "vdsafe"]) == [("mpac", "mpac_fixed")]
+    v2 = ["mpo", "crpo", "vdsafe", "mpac_paper", "mpac", "mpac_influence", "mpac_nonrobust"]
+    assert fixed_weight_pairs(v2) == [("mpac_influence", "mpac")]
+    assert fixed_weight_pairs(["mpac", "vdsafe"]) == [("mpac", "vdsafe")]  # the paper's pairing
+    assert fixed_weight_pairs(["mpac_influence", "mpo"]) == []

@@ -27,8 +27,10 @@ Statistics follow Agarwal et al. (2021) through ``rliable``:
   and costs per seed.
 - Dynamic vs fixed weights (Figure 3): a method labelled ``<name>_fixed`` (evaluate with
   ``--label mpac_fixed`` a run trained with ``-params weighting:"'fixed'"``) is paired with
-  ``<name>``; without such a pair, ``mpac`` is paired with ``vdsafe`` (the paper's
-  fixed-weight value decomposition, which also lacks MPAC's robust critics).
+  ``<name>``, and one labelled ``<name>_influence`` (influence weights) with a fixed-weight
+  ``<name>`` (as ``protocols/cpu_cartpole_v2.yml``'s ``mpac_influence`` and ``mpac``); without such
+  a pair, ``mpac`` is paired with ``vdsafe`` (the paper's fixed-weight value decomposition, which
+  also lacks MPAC's robust critics).
 """
 
 from __future__ import annotations
@@ -68,6 +70,7 @@ DISPLAY_NAMES: dict[str, str] = {
     # the other ablations of protocols/*.yml (scripts/reproduce.py)
     "mpac_nonrobust": "MPAC (non-robust)",
     "mpac_cost_expectation": "MPAC (cost expectation)",
+    "mpac_influence": "MPAC (influence weights)",
 }
 #: the paper's Table 1 (five RWRL tasks, perturbed): safety rate %, reward and cost normalized to MPO
 PAPER_TABLE1: dict[str, tuple[float, float, float]] = {
@@ -445,6 +448,11 @@ def fixed_weight_pairs(methods: Sequence[str]) -> list[tuple[str, str]]:
     """(dynamic, fixed) method pairs for Figure 3 (see the module docstring)."""
     pairs = [
         (m[: -len("_fixed")], m) for m in methods if m.endswith("_fixed") and m[: -len("_fixed")] in methods
+    ]
+    pairs += [
+        (m, m[: -len("_influence")])
+        for m in methods
+        if m.endswith("_influence") and m[: -len("_influence")] in methods
     ]
     if not pairs and "mpac" in methods and "vdsafe" in methods:
         pairs = [("mpac", "vdsafe")]
