@@ -593,15 +593,6 @@ def parse_protocol(data: Any, path: str | Path = "<protocol>") -> Protocol:
         if label in [m.label for m in methods]:
             check.add(where, f"the name {label!r} is taken by a method; give the variant its own name")
             continue
-        if label in ZOO_ALGO_NAMES and (not isinstance(spec, dict) or spec.get("algo") != label):
-            # an algo's own name is its row: a variant may take it (configured) only on that algo
-            algo_given = spec.get("algo") if isinstance(spec, dict) else None
-            check.add(
-                where,
-                f"the name {label!r} is an algo's: a variant of that name must have algo {label!r} "
-                f"(got {algo_given!r}); give the variant its own name",
-            )
-            continue
         if not isinstance(spec, dict):
             check.add(where, f"must be a mapping with keys {', '.join(VARIANT_KEYS)}, got {spec!r}")
             continue
@@ -613,6 +604,14 @@ def parse_protocol(data: Any, path: str | Path = "<protocol>") -> Protocol:
         algo = spec.get("algo")
         if algo not in ZOO_ALGO_NAMES:
             check.add(f"{where}.algo", f"must be one of {', '.join(ZOO_ALGO_NAMES)}, got {algo!r}")
+            continue
+        if label in ZOO_ALGO_NAMES and algo != label:
+            # an algo's own name is its row: a variant may take it (configured) only on that algo
+            check.add(
+                where,
+                f"the name {label!r} is an algo's: a variant of that name must have algo {label!r} "
+                f"(got {algo!r}); give the variant its own name",
+            )
             continue
         hyperparams = spec.get("hyperparams") or {}
         if not isinstance(hyperparams, dict):
