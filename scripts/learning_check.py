@@ -5,8 +5,9 @@ and a deterministic evaluation at fixed steps. The package runs with its default
 except for one per-task setting printed with each table: on the short tasks (Pendulum, point mass,
 reward = -cost, and CRPO always in cost mode) the target EMA is ``tau=0.02`` instead of the paper's 0.005
 (the RL Zoo tunes per algorithm and task the same way; SAC keeps SB3's defaults). ``--methods`` can add
-the MPO variants ``mpo_paper`` (tau 0.005), ``mpo_tau`` (tau 0.02) and ``mpo_acme`` (Acme's target
-schedule). Tasks:
+the MPO variants ``mpo_paper`` (tau 0.005), ``mpo_tau`` (tau 0.02), ``mpo_acme`` (Acme's target
+schedule) and ``mpo_perdim`` (the M-step's KL bounds per action dimension, as Acme applies them,
+``kl_per_dim_total=False``). Tasks:
 
 - ``pendulum``: ``Pendulum-v1`` (SAC and MPO);
 - ``pointmass``: ``PointMass-v0`` (hold a 2-D point mass at the origin, gamma 0.9; SAC and MPO);
@@ -120,7 +121,7 @@ TASKS = {
 #: whether the budget (100) binds for the unconstrained policies. ``mpo_tau`` (run only when named) is
 #: the calibration rule's one other configuration for a task where MPO falls short of SAC
 RWRL_CALIBRATION = {
-    name: Task(env_id, 100_000, 20_000, 3, ("sac", "mpo", "mpo_tau"), dict(LARGE, gamma=0.99))
+    name: Task(env_id, 100_000, 20_000, 3, ("sac", "mpo", "mpo_tau", "mpo_perdim"), dict(LARGE, gamma=0.99))
     for name, env_id in (
         ("walker_walk", "WalkerWalk-RWRL"),
         ("walker_run", "WalkerRun-RWRL"),
@@ -131,7 +132,7 @@ RWRL_CALIBRATION = {
 #: The walker walk's longer configuration (the calibration rule's next step once both MPOs fell short of
 #: SAC at 100k): the same settings, 200k steps
 RWRL_CALIBRATION["walker_walk_200k"] = Task(
-    "WalkerWalk-RWRL", 200_000, 20_000, 3, ("sac", "mpo", "mpo_tau"), dict(LARGE, gamma=0.99)
+    "WalkerWalk-RWRL", 200_000, 20_000, 3, ("sac", "mpo", "mpo_tau", "mpo_perdim"), dict(LARGE, gamma=0.99)
 )
 TASKS.update(RWRL_CALIBRATION)
 #: What the package's methods must reach beside SAC on the calibration tasks (mean over seeds)
@@ -140,14 +141,23 @@ CALIBRATION_RATIO = 0.9
 COMMON = dict(batch_size=256, policy_kwargs=dict(net_arch=[64, 64]))
 #: Per-method arguments on top of the task's settings. Beside the task's MPO: ``mpo_paper``, the paper's
 #: target EMA (tau = 0.005), ``mpo_tau``, a 4x faster one (tau = 0.02), and ``mpo_acme``, Acme's target
-#: schedule (target networks copied every 100 updates, the E-step on the target critics)
+#: schedule (target networks copied every 100 updates, the E-step on the target critics), and
+#: ``mpo_perdim``, the M-step's mean and std KL bounds (0.01, 1e-5) on each action dimension, as Acme's
+#: ``per_dim_constraining`` applies them, instead of on their sum over dimensions (the RAMU reference, the
+#: package's default; the two are the same for one action dimension)
 METHOD_ARGS = {
     "crpo": dict(cost_limit=0.0),
     "mpo_paper": dict(tau=0.005),
     "mpo_tau": dict(tau=0.02),
     "mpo_acme": dict(tau=1.0, target_update_interval=100, e_step_critic="target"),
+    "mpo_perdim": dict(kl_per_dim_total=False),
 }
-LABELS = {"mpo_paper": "MPO (tau 0.005)", "mpo_tau": "MPO (tau 0.02)", "mpo_acme": "MPO (Acme targets)"}
+LABELS = {
+    "mpo_paper": "MPO (tau 0.005)",
+    "mpo_tau": "MPO (tau 0.02)",
+    "mpo_acme": "MPO (Acme targets)",
+    "mpo_perdim": "MPO (per-dimension KL)",
+}
 
 
 class MinusCost(gym.Wrapper):
@@ -197,7 +207,8 @@ def build(method: str, task: Task, seed: int, overrides: dict[str, Any], normali
         )
     if method == "sac":
         return SAC("MlpPolicy", env, **kwargs)
-    classes = {"mpo": MPO, "mpo_paper": MPO, "mpo_tau": MPO, "mpo_acme": MPO, "crpo": CRPO, "mpac": MPAC}
+    mpos = dict.fromkeys(("mpo", "mpo_paper", "mpo_tau", "mpo_acme", "mpo_perdim"), MPO)
+    classes = {**mpos, "crpo": CRPO, "mpac": MPAC}
     return classes[method]("MlpPolicy", env, **kwargs, **overrides)
 
 
@@ -370,7 +381,7 @@ def targets(out: Path) -> list[tuple[str, bool | None, str]]:
         checks.append(("Cartpole: MPO >= 0.9 x SAC at 100k (mean of seeds)", None, "not run"))
 
     for name, task in RWRL_CALIBRATION.items():
-        for method in ("mpo", "mpo_tau"):
+        for method in ("mpo", "mpo_tau", "mpo_perdim"):
             mpo, sac = runs(name, method), runs(name, "sac")
             label = "MPO" if method == "mpo" else LABELS[method]
             if method != "mpo" and not mpo:
@@ -474,7 +485,7 @@ def main() -> None:
     parser.add_argument(
         "--methods",
         default="sac,mpo,crpo,mpac",
-        help="comma-separated subset; the MPO variants mpo_paper, mpo_tau, mpo_acme run only when named",
+        help="comma-separated subset; MPO variants (mpo_paper, mpo_tau, mpo_acme, mpo_perdim) run if named",
     )
     parser.add_argument("--seeds", default="0,1,2", help="comma-separated seeds")
     parser.add_argument(

@@ -101,6 +101,13 @@ def test_the_calibrations_fallback_mpo_is_judged_beside_sac_once_its_seeds_have_
     write("mpo_tau", 2, 300.0)
     assert verdicts()[tau] is True  # 333 >= 0.9 x 333
     assert "mpo_tau" in lc.table("walker_walk", lc.load_results(tmp_path, "walker_walk"))
+    # the per-dimension M-step bounds (Acme): judged on their own, once all three seeds ran
+    assert lc.method_kwargs("mpo_perdim", lc.TASKS["walker_walk"])["kl_per_dim_total"] is False
+    perdim = "MPO (per-dimension KL) >= 0.9 x SAC at 100k (mean of seeds)"
+    assert perdim not in verdicts()  # listed once it has run
+    for seed, value in enumerate([250.0, 250.0, 280.0]):
+        write("mpo_perdim", seed, value)
+    assert verdicts()[perdim] is False  # 260 < 0.9 x 333
 
 
 def test_the_walker_walks_longer_configuration_is_judged_at_200k(tmp_path):
