@@ -45,8 +45,9 @@ What the results folder ``-o`` (default ``results/<protocol name>``) holds, smal
 
 Models, the Zoo's run folders and the job logs go to ``-f/--log-folder`` (default
 ``logs/reproduce/<protocol name>``; ``<logs>/job_logs/<job>.log``), which git ignores. A finished
-job whose settings file disagrees with the protocol (the protocol was edited) is refused, naming
-the difference, rather than mixing results; so are CSVs in ``episodes/`` of jobs the protocol does
+job whose settings file disagrees with the protocol (the protocol was edited) or with the Zoo file's
+entry it trained with (``zoo_hyperparams/<algo>.yml`` was edited) is refused, naming the difference,
+rather than mixing results; so are CSVs in ``episodes/`` of jobs the protocol does
 not have. Two runs on one results folder at a time are refused (a lock file).
 
 ``--methods LABEL ...`` and ``--seeds S ...`` run a part of the protocol (those methods' jobs on those
@@ -246,12 +247,23 @@ def job_status(job: ProtocolJob, files: JobFiles) -> tuple[str, str | None]:
     if not files.csv.is_file():
         return "todo", None
     try:
-        saved = json.loads(files.settings.read_text())["job"]
+        recorded = json.loads(files.settings.read_text())
+        saved = recorded["job"]
     except (OSError, ValueError, KeyError, TypeError):
         return "conflict", f"{files.csv} has no readable settings file {files.settings.name}"
     differ = _differences(saved, job.settings())
     if differ:
         return "conflict", f"{files.csv} was made with other settings ({'; '.join(differ)})"
+    # the Zoo file's entry the job trained with (recorded with the settings): an edit to
+    # zoo_hyperparams/<algo>.yml since then changes what a rerun of the job would train
+    zoo = recorded.get("zoo_hyperparams")
+    differ = [] if zoo is None else _differences(zoo, json.loads(json.dumps(job.zoo_hyperparams())))
+    if differ:
+        where = f"zoo_hyperparams/{job.algo}.yml's {job.env_id} entry"
+        return (
+            "conflict",
+            f"{files.csv} was made with other Zoo hyperparameters ({where}: {'; '.join(differ)})",
+        )
     return "done", None
 
 
@@ -399,7 +411,7 @@ def run_job_here(spec: dict[str, Any]) -> int:
         **(read_settings(staged) or {}),  # cost_limit, eval_seed, max_episode_steps: what report.py checks
         "job": job.settings(),
         # the hyperparameters the Zoo was given: zoo_hyperparams/<algo>.yml's entry with the protocol's
-        # (a record; only "job" is compared when a rerun decides whether the results still hold)
+        # (a rerun compares them, as "job", to decide whether the results still hold)
         "zoo_hyperparams": job.zoo_hyperparams(),
         "episodes": n_rows,
         "commands": {

@@ -19,6 +19,7 @@ import pytest
 import yaml
 from script_loader import load_script
 
+import sb3_mpac.protocol as protocol_module
 from sb3_mpac.estimate import count_updates, job_updates, measure_speed
 from sb3_mpac.protocol import JOB_LOG_START, ProtocolError, load_protocol, parse_protocol, python_literal
 
@@ -411,6 +412,18 @@ def test_two_job_protocol_end_to_end_rerun_and_refusals(tmp_path, capsys, monkey
     (tmp_path / "res" / "episodes" / "crpo_x_seed0.csv").write_text("algo\n")
     assert reproduce.main(argv) == 2
     assert "holds results of jobs this protocol does not have: crpo_x_seed0.csv" in capsys.readouterr().err
+    (tmp_path / "res" / "episodes" / "crpo_x_seed0.csv").unlink()
+    # so is an edit of the Zoo file since the jobs ran (here: MPO's target EMA)
+    zoo_entries = protocol_module._zoo_entries
+    edited_zoo = {env: {**entry, "tau": 0.01} for env, entry in zoo_entries("mpo").items()}
+    monkeypatch.setattr(
+        protocol_module, "_zoo_entries", lambda algo: edited_zoo if algo == "mpo" else zoo_entries(algo)
+    )
+    assert reproduce.main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"res/episodes/{KEYS[0]}.csv was made with other Zoo hyperparameters" in err
+    assert f"zoo_hyperparams/mpo.yml's {ENV} entry: tau: 0.005 then, 0.01 now" in err
+    assert f"{KEYS[1]}.csv" not in err  # the MPAC job's Zoo entry is unchanged
 
 
 def reproduce_command(protocol: Path, *options: str) -> list[str]:
