@@ -128,6 +128,22 @@ def test_fixed_weights_and_scalar_reward():
     np.testing.assert_array_equal(buffer.vector_rewards[:100, 0, 0], buffer.rewards[:100, 0])
 
 
+def test_fixed_weights_by_component_name():
+    # by name, as component_kl_epsilons: the others get 1, or the "*" entry
+    phi = tiny(weighting="fixed", fixed_weights={"goal": 3.0})._fixed_phi
+    th.testing.assert_close(phi, th.tensor([0.75, 0.25]))
+    phi = tiny(weighting="fixed", fixed_weights={"effort": 1.0, "*": 0.0})._fixed_phi
+    th.testing.assert_close(phi, th.tensor([0.0, 1.0]))
+    with pytest.raises(
+        ValueError, match=r"names \['task'\], which are not reward components; valid: \['goal', 'effort'\]"
+    ):
+        tiny(weighting="fixed", fixed_weights={"task": 1.0})
+    with pytest.raises(ValueError, match=r"fixed_weights\['goal'\] must be a finite number >= 0, got -1"):
+        tiny(weighting="fixed", fixed_weights={"goal": -1.0})
+    with pytest.raises(ValueError, match="Fixed weights"):  # all zero: no weight to normalize
+        tiny(weighting="fixed", fixed_weights={"*": 0.0})
+
+
 def test_reward_risks_forms():
     assert tiny(reward_risks="wang_0.75").component_risks == ["wang_0.75", "wang_0.75"]
     assert tiny(reward_risks=["cvar_0.2", "power_0.5"]).component_risks == ["cvar_0.2", "power_0.5"]

@@ -152,19 +152,22 @@ def require_choice(name: str, value: Any, choices: Collection[Any]) -> None:
     raise HyperparameterError(f"{name} must be one of {tuple(choices)}, got {value!r}{hint}")
 
 
-def per_component(name: str, spec: Any, components: Sequence[str], default: float) -> tuple[float, ...]:
+def per_component(
+    name: str, spec: Any, components: Sequence[str], default: float, allow_zero: bool = False
+) -> tuple[float, ...]:
     """
     One positive number per reward component from ``spec``: ``None`` (``default`` for all), a list with
     one entry per component, or a dict from component names to values (the others get ``default``, or
     the dict's ``"*"`` entry where it has one: ``{"task": 0.1, "*": 0.01}`` reads the same on every env
     that has a ``task`` component, whatever its other components are called).
     A wrong length, an unknown component name (with the valid ones) or a value that is not a positive
-    finite number is a :class:`HyperparameterError`.
+    finite number (non-negative with ``allow_zero``) is a :class:`HyperparameterError`.
 
     :param name: the hyperparameter's name, for the messages
     :param spec: what the user gave
     :param components: the reward components' names, in order
     :param default: the value of every component ``spec`` leaves out
+    :param allow_zero: accept 0 (e.g. a fixed weight)
     """
     m = len(components)
     if spec is None:
@@ -191,5 +194,5 @@ def per_component(name: str, spec: Any, components: Sequence[str], default: floa
             f"to numbers, got {spec!r}"
         )
     for component, value in zip(components, values, strict=True):
-        require_number(f"{name}[{component!r}]", value)
+        require_number(f"{name}[{component!r}]", value, low_open=not allow_zero)
     return tuple(float(v) for v in values)

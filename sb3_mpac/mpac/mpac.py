@@ -3,6 +3,7 @@
 import time
 import warnings
 from collections import deque
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, ClassVar, NamedTuple, TypeVar
 
@@ -314,8 +315,10 @@ class MPAC(OffPolicyAlgorithm):
         paper only says "strongly risk-averse"); for the cost the highest sampled costs rank worst, so
         with n = 5 this takes the largest of the 5 perturbed cost targets
     :param weighting: ``"influence"`` (state-dependent weights of Eq. 9-10) or ``"fixed"``
-    :param fixed_weights: Weights of ``weighting="fixed"`` (one per component, normalized to sum to 1);
-        ``None`` means equal weights
+    :param fixed_weights: Weights of ``weighting="fixed"``, normalized to sum to 1: a list (one per
+        component) or, as ``component_kl_epsilons``, a dict from component names to weights (the others
+        get 1, or the dict's ``"*"`` entry: ``{"task": 1.0, "*": 0.0}`` puts all the weight on the
+        ``task`` component of any env that has one); ``None`` means equal weights
     :param use_vector_reward: Read ``info["vector_reward"]`` as the reward components; ``False`` makes
         the scalar reward the single component
     :param robust: Risk-aware targets over perturbed next states; ``False`` gives the plain TD target
@@ -426,7 +429,7 @@ class MPAC(OffPolicyAlgorithm):
         reward_risks: str | list[str] | None = None,
         cost_risk: str = "cvar_0.1",
         weighting: str = "influence",
-        fixed_weights: list[float] | None = None,
+        fixed_weights: list[float] | dict[str, float] | None = None,
         use_vector_reward: bool = True,
         robust: bool = True,
         lagrangian_lr: float = 1e-3,
@@ -738,7 +741,9 @@ class MPAC(OffPolicyAlgorithm):
             check_epsilon(self.perturbation_epsilon, self.observation_space.shape[0])
         self._fixed_phi = None
         if self.weighting == "fixed":
-            weights = self.fixed_weights if self.fixed_weights is not None else [1.0] * m
+            weights = self.fixed_weights
+            if weights is None or isinstance(weights, Mapping):  # (by name: resolved to one per component)
+                weights = per_component("fixed_weights", weights, self.component_names, 1.0, allow_zero=True)
             self._fixed_phi = fixed_weights(weights, m, device=device)
         self.cost_budget = discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
         ranges = self._declared_ranges()
