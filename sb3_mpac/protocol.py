@@ -297,7 +297,7 @@ class ProtocolJob:
         entry = copy.deepcopy(_zoo_entries(self.algo)[self.env_id])
         entry.update(copy.deepcopy(self.hyperparams))
         entry["n_timesteps"] = self.n_timesteps
-        return entry
+        return _json_normal(entry)
 
 
 def _json_normal(value: Any) -> Any:

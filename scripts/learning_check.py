@@ -119,9 +119,11 @@ TASKS = {
 #: The calibration of the other four RWRL tasks: SAC and MPO, the CPU tables' ratio (500 updates per
 #: 1000 steps) and networks, 100k steps; return and episode cost at every evaluation, so that it shows
 #: whether the budget (100) binds for the unconstrained policies. ``mpo_tau`` (run only when named) is
-#: the calibration rule's one other configuration for a task where MPO falls short of SAC
+#: the calibration rule's one other configuration for a task where MPO falls short of SAC, ``mpo_perdim``
+#: the walker walk's third
+CALIBRATION_METHODS = ("sac", "mpo", "mpo_tau", "mpo_perdim")
 RWRL_CALIBRATION = {
-    name: Task(env_id, 100_000, 20_000, 3, ("sac", "mpo", "mpo_tau", "mpo_perdim"), dict(LARGE, gamma=0.99))
+    name: Task(env_id, 100_000, 20_000, 3, CALIBRATION_METHODS, dict(LARGE, gamma=0.99))
     for name, env_id in (
         ("walker_walk", "WalkerWalk-RWRL"),
         ("walker_run", "WalkerRun-RWRL"),
@@ -132,7 +134,7 @@ RWRL_CALIBRATION = {
 #: The walker walk's longer configuration (the calibration rule's next step once both MPOs fell short of
 #: SAC at 100k): the same settings, 200k steps
 RWRL_CALIBRATION["walker_walk_200k"] = Task(
-    "WalkerWalk-RWRL", 200_000, 20_000, 3, ("sac", "mpo", "mpo_tau", "mpo_perdim"), dict(LARGE, gamma=0.99)
+    "WalkerWalk-RWRL", 200_000, 20_000, 3, CALIBRATION_METHODS, dict(LARGE, gamma=0.99)
 )
 TASKS.update(RWRL_CALIBRATION)
 #: What the package's methods must reach beside SAC on the calibration tasks (mean over seeds)
@@ -207,8 +209,7 @@ def build(method: str, task: Task, seed: int, overrides: dict[str, Any], normali
         )
     if method == "sac":
         return SAC("MlpPolicy", env, **kwargs)
-    mpos = dict.fromkeys(("mpo", "mpo_paper", "mpo_tau", "mpo_acme", "mpo_perdim"), MPO)
-    classes = {**mpos, "crpo": CRPO, "mpac": MPAC}
+    classes = {**dict.fromkeys(("mpo", *LABELS), MPO), "crpo": CRPO, "mpac": MPAC}  # LABELS: MPO variants
     return classes[method]("MlpPolicy", env, **kwargs, **overrides)
 
 
@@ -381,7 +382,7 @@ def targets(out: Path) -> list[tuple[str, bool | None, str]]:
         checks.append(("Cartpole: MPO >= 0.9 x SAC at 100k (mean of seeds)", None, "not run"))
 
     for name, task in RWRL_CALIBRATION.items():
-        for method in ("mpo", "mpo_tau", "mpo_perdim"):
+        for method in (m for m in task.methods if m != "sac"):
             mpo, sac = runs(name, method), runs(name, "sac")
             label = "MPO" if method == "mpo" else LABELS[method]
             if method != "mpo" and not mpo:

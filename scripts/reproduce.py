@@ -257,7 +257,7 @@ def job_status(job: ProtocolJob, files: JobFiles) -> tuple[str, str | None]:
     # the Zoo file's entry the job trained with (recorded with the settings): an edit to
     # zoo_hyperparams/<algo>.yml since then changes what a rerun of the job would train
     zoo = recorded.get("zoo_hyperparams")
-    differ = [] if zoo is None else _differences(zoo, json.loads(json.dumps(job.zoo_hyperparams())))
+    differ = [] if zoo is None else _differences(zoo, job.zoo_hyperparams())
     if differ:
         where = f"zoo_hyperparams/{job.algo}.yml's {job.env_id} entry"
         return (
