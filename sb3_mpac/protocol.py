@@ -247,17 +247,21 @@ class ProtocolJob:
         """The job of :meth:`to_dict`."""
         return cls(**data)
 
-    def train_argv(self, log_folder: str | Path) -> list[str]:
+    def train_argv(self, log_folder: str | Path, snapshot_freq: int = 0) -> list[str]:
         """
         The ``scripts/train.py`` command line (the Zoo's), without the program.
 
         :param log_folder: the job's own Zoo log folder (``-f``)
+        :param snapshot_freq: env steps between exact snapshots (``--snapshot-freq``; 0: none). Not a
+            training setting: a resumed run equals the uninterrupted one.
         """
         t = self.training
         argv = ["--algo", self.algo, "--env", self.env_id, "--seed", str(self.seed), "-f", str(log_folder)]
         argv += ["-n", str(self.n_timesteps), "--eval-freq", str(t["eval_freq"])]
         argv += ["--eval-episodes", str(t["eval_episodes"]), "--save-freq", str(t["save_freq"])]
         argv += ["--verbose", str(t["verbose"]), "--device", str(t["device"])]
+        if snapshot_freq:
+            argv += ["--snapshot-freq", str(snapshot_freq)]
         if self.hyperparams:
             argv += ["-params", *(f"{k}:{python_literal(v)}" for k, v in self.hyperparams.items())]
         return argv

@@ -31,6 +31,9 @@ from typing import Any
 
 from stable_baselines3.common.base_class import BaseAlgorithm
 
+#: the file of a run folder that holds the run's latest exact snapshot (``train.py --snapshot-freq``)
+SNAPSHOT_FILE = "snapshot.pkl"
+
 #: the ``--algo`` values this package adds to the Zoo, in the paper's Table 1 order
 ZOO_ALGO_NAMES: tuple[str, ...] = ("mpo", "crpo", "dr", "vdsafe", "ramu", "mpac", "mpac_paper")
 
@@ -156,6 +159,13 @@ def experiment_manager_class() -> type:
         """
 
         interrupted: bool = False
+        #: env steps between exact snapshots of the run (``train.py --snapshot-freq``; 0: none)
+        snapshot_freq: int = 0
+
+        @property
+        def snapshot_path(self) -> Path:
+            """Where this run's snapshot goes: ``<run folder>/snapshot.pkl``."""
+            return Path(self.save_path) / SNAPSHOT_FILE
 
         def _preprocess_hyperparams(self, hyperparams: dict[str, Any]) -> Any:
             check_zoo_keys(hyperparams)
@@ -177,20 +187,33 @@ def experiment_manager_class() -> type:
             # wrapper of model.learn: an instance attribute would be pickled by saves during training.)
             from sb3_contrib.common.vec_env import AsyncEval  # (the Zoo depends on sb3-contrib)
 
+            from sb3_mpac.common.snapshot import SnapshotCallback
+
+            callbacks = list(self.callbacks or [])
+            if self.snapshot_freq > 0:
+                snapshots = SnapshotCallback(self.snapshot_path, self.snapshot_freq, extra={"manager": self})
+                callbacks.append(snapshots)
             kwargs: dict[str, Any] = {"reset_num_timesteps": not self.continue_training}
-            if self.log_interval > -1:
-                kwargs["log_interval"] = self.log_interval
-            elif self.log_interval < -1:
-                kwargs["log_interval"] = None
-            if self.callbacks:
-                kwargs["callback"] = self.callbacks
+            if callbacks:
+                kwargs["callback"] = callbacks
             if self.algo == "ars" and self.n_envs > 1:  # as the Zoo
                 make_env = [lambda: self.create_envs(n_envs=1, no_log=True) for _ in range(self.n_envs)]
                 kwargs["async_eval"] = AsyncEval(make_env, model.policy)
             start = model.num_timesteps if self.continue_training else 0
             self._target_timesteps = start + self.n_timesteps
+            self._learn(model, self.n_timesteps, kwargs)
+
+        def resume(self, model: BaseAlgorithm, callbacks: Any, remaining: int) -> None:
+            """Finish a run from its snapshot (:func:`sb3_mpac.common.snapshot.load_snapshot`'s state)."""
+            self._learn(model, remaining, {"reset_num_timesteps": False, "callback": callbacks})
+
+        def _learn(self, model: BaseAlgorithm, n_timesteps: int, kwargs: dict[str, Any]) -> None:
+            if self.log_interval > -1:
+                kwargs["log_interval"] = self.log_interval
+            elif self.log_interval < -1:
+                kwargs["log_interval"] = None
             try:
-                model.learn(self.n_timesteps, **kwargs)
+                model.learn(n_timesteps, **kwargs)
             except KeyboardInterrupt:
                 self.interrupted = True
             finally:
@@ -205,6 +228,8 @@ def experiment_manager_class() -> type:
             super().save_trained_model(model)
             if self.interrupted:
                 print(interrupted_message(self, model), flush=True)
+            elif self.snapshot_path.exists():
+                self.snapshot_path.unlink()  # the run is complete: its final model replaces it
 
         def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False) -> Any:
             keywords = episode_info_keywords(self.env_name.gym_id)
@@ -250,6 +275,13 @@ def interrupted_message(manager: Any, model: BaseAlgorithm) -> str:
         f"Continue it (the step count goes on from {model.num_timesteps}) with the same flags plus:",
         f"    python scripts/train.py --algo {manager.algo} --env {manager.env_name} -i {saved} -n {left}",
     ]
+    from sb3_mpac.common.snapshot import read_snapshot_header
+
+    snapshot = Path(manager.save_path) / SNAPSHOT_FILE
+    if snapshot.exists():
+        step = read_snapshot_header(snapshot)["num_timesteps"]
+        lines.append(f"Or resume it exactly as it was at its last snapshot (step {step}):")
+        lines.append(f"    python scripts/train.py --resume {snapshot}")
     if hasattr(model, "replay_buffer") and not manager.save_replay_buffer:
         lines.append(
             "The replay buffer was not saved (run with --save-replay-buffer to keep it): the continued run "
@@ -259,10 +291,11 @@ def interrupted_message(manager: Any, model: BaseAlgorithm) -> str:
 
 
 @contextmanager
-def cost_experiment_manager() -> Iterator[list[Any]]:
+def cost_experiment_manager(snapshot_freq: int = 0) -> Iterator[list[Any]]:
     """
     While open, ``rl_zoo3.train`` builds :func:`experiment_manager_class`'s managers instead of its own.
 
+    :param snapshot_freq: env steps between exact snapshots of each run (0: none)
     :return: (yields) the list of the managers built meanwhile (their ``save_path`` is the run folder)
     """
     import rl_zoo3.train
@@ -273,6 +306,7 @@ def cost_experiment_manager() -> Iterator[list[Any]]:
     class RecordedExperimentManager(base):  # type: ignore[valid-type, misc]
         def __init__(self, *args: Any, **kwargs: Any) -> None:
             super().__init__(*args, **kwargs)
+            self.snapshot_freq = snapshot_freq
             created.append(self)
 
     saved = rl_zoo3.train.ExperimentManager

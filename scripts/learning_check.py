@@ -218,26 +218,54 @@ def run_job(
 ) -> str:
     import torch as th
 
+    from sb3_mpac.common.snapshot import SnapshotError, load_snapshot, save_snapshot
     from sb3_mpac.common.train_watch import on_train_block
 
     th.set_num_threads(1)
     task = TASKS[task_name]
-    model = build(method, task, seed, overrides, normalize)
-    watch = {"cost_estimate_max": float("-inf")}
-    if method != "sac":  # the largest cost estimate of any training block
+    # after each evaluation the job's state goes to an exact snapshot beside its result file: a killed
+    # job resumes from its last evaluation, to the result it would have had (sb3_mpac.common.snapshot)
+    snapshot = Path(path).with_name(f"{Path(path).stem}.snapshot.pkl")
+    state = None
+    if snapshot.exists():
+        try:
+            state = load_snapshot(snapshot)
+            print(
+                f"{task_name} {method} seed {seed}: resuming at step {state['num_timesteps']} from {snapshot}"
+            )
+        except (SnapshotError, OSError, EOFError) as e:
+            print(f"{task_name} {method} seed {seed}: starting over, not resuming {snapshot}: {e}")
+    if state is not None:
+        model, extra = state["model"], state["extra"]
+        eval_env, curve, watch = extra["eval_env"], extra["curve"], extra["watch"]
+        start = time.time() - extra["seconds"]
+    else:
+        model = build(method, task, seed, overrides, normalize)
+        watch = {"cost_estimate_max": float("-inf")}
+        if method != "sac":  # the largest cost estimate of any training block
 
-        def watch_cost(values: dict[str, float]) -> None:
-            if "train/cost_estimate" in values:
-                watch["cost_estimate_max"] = max(watch["cost_estimate_max"], values["train/cost_estimate"])
+            def watch_cost(values: dict[str, float]) -> None:
+                if "train/cost_estimate" in values:
+                    watch["cost_estimate_max"] = max(
+                        watch["cost_estimate_max"], values["train/cost_estimate"]
+                    )
 
-        on_train_block(model, watch_cost)
-    eval_env = make_env(task)
-    curve, start, error = [], time.time(), None
+            on_train_block(model, watch_cost)
+        eval_env = make_env(task)
+        curve, start = [], time.time()
+    error, snapshots = None, True
     try:
         while model.num_timesteps < task.method_steps.get(method, task.steps):
             model.learn(task.eval_every, reset_num_timesteps=False)
             mean_return, mean_cost = evaluate(model, eval_env, task.eval_episodes)
             curve.append([model.num_timesteps, mean_return, mean_cost, time.time() - start])
+            if snapshots:
+                extra = dict(eval_env=eval_env, curve=curve, watch=watch, seconds=time.time() - start)
+                try:
+                    save_snapshot(snapshot, model, in_learn=False, **extra)
+                except SnapshotError as e:  # the job goes on without them
+                    print(f"{task_name} {method} seed {seed}: {e}; going on without snapshots")
+                    snapshots = False
     except Exception as exc:  # e.g. the divergence guard: recorded, not hidden
         error = f"{type(exc).__name__}: {exc}"
     gamma = task.settings["gamma"]
@@ -254,6 +282,7 @@ def run_job(
         cost_estimate_bound=1.0 / (1.0 - gamma),
     )
     Path(path).write_text(json.dumps(result))
+    snapshot.unlink(missing_ok=True)
     return path
 
 

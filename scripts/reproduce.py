@@ -77,6 +77,7 @@ import csv
 import datetime
 import json
 import os
+import pickle
 import shlex
 import shutil
 import subprocess
@@ -93,6 +94,10 @@ from sb3_mpac.protocol import JOB_LOG_START, Protocol, ProtocolJob, load_protoco
 SCRIPTS = Path(__file__).resolve().parent
 EPISODES, REPORT, STAGING, LOCK = "episodes", "report", ".staging", ".reproduce.lock"
 TRAINED_MARKER = "trained.json"
+#: written when a job's training starts: its settings, so that a snapshot of it may be resumed
+STARTED_MARKER = "started.json"
+#: env steps between exact snapshots of each job's training (``--snapshot-freq``)
+SNAPSHOT_FREQ = 10_000
 #: the packages whose versions each job's settings file records
 RECORDED_PACKAGES = (
     "sb3_mpac",
@@ -168,6 +173,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--seeds", nargs="+", type=int, default=None, metavar="S", help="run only these seeds' jobs"
+    )
+    parser.add_argument(
+        "--snapshot-freq",
+        type=int,
+        default=SNAPSHOT_FREQ,
+        help=f"env steps between exact snapshots of each job's training, from which a killed job resumes "
+        f"(same result as uninterrupted; 0: none, a killed job restarts; default {SNAPSHOT_FREQ})",
     )
     parser.add_argument("--no-report", action="store_true", help="train and evaluate only")
     return parser
@@ -380,21 +392,45 @@ def run_job_here(spec: dict[str, Any]) -> int:
         return 0
     seconds: dict[str, float] = {}
     model = _trained_model(job, files)
-    train_argv = job.train_argv(files.train_dir)
+    train_argv = job.train_argv(files.train_dir, snapshot_freq=spec.get("snapshot_freq", 0))
     if model is not None:
         print(f"[reproduce] {job.name}: keeping the model of an earlier run with the same settings: {model}")
     else:
-        if files.train_dir.exists():
-            print(f"[reproduce] {job.name}: removing the leftovers of an unfinished run in {files.train_dir}")
-            shutil.rmtree(files.train_dir)
-        start, train_versions = time.time(), _versions()  # the code as training starts
-        rc = load_script(SCRIPTS / "train.py").main(train_argv)
+        snapshot, why = _snapshot_to_resume(job, files)
+        start = time.time()
+        if snapshot is not None:
+            from sb3_mpac.common.snapshot import read_snapshot_header
+
+            header = read_snapshot_header(snapshot)
+            print(
+                f"[reproduce] {job.name}: resuming the interrupted training from its snapshot at step "
+                f"{header['num_timesteps']} of {header['total_timesteps']}: {snapshot}",
+                flush=True,
+            )
+            started = _read_json(files.train_dir / STARTED_MARKER)
+            resumed_at = [*started.get("resumed_at", []), header["num_timesteps"]]
+            started["resumed_at"] = resumed_at
+            _write_atomic(files.train_dir / STARTED_MARKER, json.dumps(started, indent=1) + "\n")
+            rc = load_script(SCRIPTS / "train.py").main(["--resume", str(snapshot)])
+            earlier = float(header.get("train_seconds", 0.0))
+        else:
+            if files.train_dir.exists():
+                leftovers = f"the leftovers of an unfinished run in {files.train_dir}"
+                because = f" ({why})" if why else ""
+                print(f"[reproduce] {job.name}: removing {leftovers}{because}", flush=True)
+                shutil.rmtree(files.train_dir)
+            started = {"train": job.train_settings(), "versions": _versions()}  # the code as training starts
+            _write_atomic(files.train_dir / STARTED_MARKER, json.dumps(started, indent=1) + "\n")
+            rc = load_script(SCRIPTS / "train.py").main(train_argv)
+            earlier = 0.0
         if rc:
             return rc
-        seconds["train"] = time.time() - start
+        seconds["train"] = earlier + time.time() - start
         model = _trained_model_path(job, files)
         marker = {"train": job.train_settings(), "model": model, "seconds": seconds["train"]}
-        marker["versions"] = train_versions
+        marker["versions"] = started["versions"]
+        if started.get("resumed_at"):
+            marker["resumed_at"] = started["resumed_at"]
         _write_atomic(files.train_dir / TRAINED_MARKER, json.dumps(marker, indent=1) + "\n")
     shutil.rmtree(files.staging, ignore_errors=True)
     eval_argv = job.eval_argv(files.train_dir, files.staging)
@@ -433,6 +469,32 @@ def run_job_here(spec: dict[str, Any]) -> int:
     return 0
 
 
+def _snapshot_to_resume(job: ProtocolJob, files: JobFiles) -> tuple[Path | None, str | None]:
+    """
+    The snapshot an interrupted training of this job left, if it can be resumed: the job's training
+    settings are those it started with, and the package's sources are those that wrote it.
+
+    :return: ``(snapshot, None)``, or ``(None, why not)`` (``why`` is ``None`` when there is nothing)
+    """
+    from sb3_mpac.common.snapshot import SnapshotError, read_snapshot_header, source_hash
+    from sb3_mpac.zoo import SNAPSHOT_FILE
+
+    found = sorted(files.train_dir.glob(f"{job.algo}/{job.env_id}_*/{SNAPSHOT_FILE}"))
+    if not found:
+        return None, None
+    if len(found) > 1:
+        return None, f"{len(found)} snapshots"
+    if _read_json(files.train_dir / STARTED_MARKER).get("train") != job.train_settings():
+        return None, "its snapshot was written with other training settings"
+    try:
+        header = read_snapshot_header(found[0])
+    except (OSError, EOFError, SnapshotError, pickle.UnpicklingError) as e:
+        return None, f"its snapshot cannot be read: {e}"
+    if header["source"] != source_hash():
+        return None, "its snapshot was written by other package sources"
+    return found[0], None
+
+
 def _trained_model_path(job: ProtocolJob, files: JobFiles) -> str:
     from sb3_mpac.evaluation.perturbed import find_trained_runs
 
@@ -460,12 +522,15 @@ def _locked(out: Path) -> Iterator[None]:
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
-def process_job(job: ProtocolJob, files: JobFiles, out: Path, logs: Path) -> ProcessJob:
+def process_job(
+    job: ProtocolJob, files: JobFiles, out: Path, logs: Path, snapshot_freq: int = SNAPSHOT_FREQ
+) -> ProcessJob:
     """The process that runs one job (``reproduce.py --run-job``), with its log."""
-    spec = {"job": job.to_dict(), "out": str(out), "logs": str(logs)}
+    spec = {"job": job.to_dict(), "out": str(out), "logs": str(logs), "snapshot_freq": snapshot_freq}
+    train_argv = job.train_argv(files.train_dir, snapshot_freq=snapshot_freq)
     header = (
         f"{JOB_LOG_START} {datetime.datetime.now().isoformat(timespec='seconds')}: {job.name}",
-        f"$ {shlex.join(['python', 'scripts/train.py', *job.train_argv(files.train_dir)])}",
+        f"$ {shlex.join(['python', 'scripts/train.py', *train_argv])}",
         f"$ {shlex.join(['python', 'scripts/evaluate.py', *job.eval_argv(files.train_dir, files.staging)])}",
     )
     return ProcessJob(
@@ -644,6 +709,8 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--gpus-per-job must be >= 0, got {args.gpus_per_job}")
         if args.steps_per_second is not None and args.steps_per_second <= 0:
             raise ValueError(f"--steps-per-second must be > 0, got {args.steps_per_second}")
+        if args.snapshot_freq < 0:
+            raise ValueError(f"--snapshot-freq must be >= 0 env steps (0: none), got {args.snapshot_freq}")
     except ValueError as e:  # ProtocolError is one
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -696,7 +763,7 @@ def main(argv: list[str] | None = None) -> int:
             if len(selected) < len(jobs):
                 n_sel = len(selected)
                 print(f"Selected {n_sel} of the {len(jobs)} jobs (--methods/--seeds), {len(todo)} to run")
-            processes = [process_job(job, files[job.key], out, logs) for job in todo]
+            processes = [process_job(job, files[job.key], out, logs, args.snapshot_freq) for job in todo]
             started_ray = False
             if args.backend == "ray" and processes:
                 ray = init_ray(args.address, num_cpus=args.n_jobs if args.address is None else None)

@@ -30,6 +30,12 @@ Quick tries on the toy tasks (entries in every ``zoo_hyperparams`` file; seconds
     python scripts/train.py --algo mpac --env SafePointMass-v0
     python scripts/train.py --algo mpo --env PointMass-v0
 
+Exact resumption: ``--snapshot-freq N`` writes ``<run folder>/snapshot.pkl`` every N env steps
+(everything the rest of the run depends on, random states included; removed when the run
+finishes), and ``python scripts/train.py --resume <run folder>/snapshot.pkl`` finishes a run killed
+after a snapshot, with the same result as if it had not been interrupted
+(:mod:`sb3_mpac.common.snapshot`).
+
 The Zoo evaluates every ``-params`` / ``--env-kwargs`` value as Python, so a string needs Python
 quotes inside the shell's: ``-params reward_risks:"'cvar_0.5'"``; an unquoted one is refused here
 with that hint. A run that fails before it saved anything (no model, checkpoint, evaluation or
@@ -156,21 +162,75 @@ def check_dict_values(argv: list[str]) -> None:
             ) from None
 
 
+def pop_flag(argv: list[str], name: str) -> str | None:
+    """Remove ``name VALUE`` (or ``name=VALUE``) from ``argv`` and return the value (``None`` if absent)."""
+    for i, arg in enumerate(argv):
+        if arg == name:
+            if i + 1 >= len(argv):
+                raise ValueError(f"{name} needs a value")
+            value = argv[i + 1]
+            del argv[i : i + 2]
+            return value
+        if arg.startswith(f"{name}="):
+            del argv[i]
+            return arg.split("=", 1)[1]
+    return None
+
+
+def snapshot_freq(value: str | None) -> int:
+    """``--snapshot-freq``'s value: env steps between snapshots (0 or absent: none)."""
+    if value is None:
+        return 0
+    try:
+        freq = int(value)
+    except ValueError:
+        freq = -1
+    if freq < 0:
+        raise ValueError(f"--snapshot-freq {value!r}: expected a number of env steps >= 0 (0: no snapshots)")
+    return freq
+
+
+def resume(path: str) -> int:
+    """Finish the run whose snapshot is ``path`` (``--resume``) and save it as the Zoo would have."""
+    import sb3_mpac  # noqa: F401  (registers the envs)
+    from sb3_mpac.common.snapshot import RESUME_LINE, load_snapshot
+    from sb3_mpac.zoo import register_zoo_algos
+
+    register_zoo_algos()
+    state = load_snapshot(path)
+    manager = state["extra"].get("manager")
+    if manager is None:
+        raise ValueError(f"{path} is a snapshot of a run not made by train.py: resume it in Python")
+    print(RESUME_LINE.format(step=state["num_timesteps"], path=path), flush=True)
+    manager.resume(state["model"], state["callbacks"], state["remaining"])
+    manager.save_trained_model(state["model"])
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``rl_zoo3.train.train`` on ``argv`` (default: ``sys.argv[1:]``)."""
     import rl_zoo3.train
 
     import sb3_mpac  # noqa: F401  (registers the envs)
+    from sb3_mpac.common.snapshot import SnapshotError
     from sb3_mpac.zoo import cost_experiment_manager, remove_empty_run, run_zoo
 
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
+        resume_path = pop_flag(argv, "--resume")
+        if resume_path is not None:
+            if argv:
+                raise ValueError(
+                    f"--resume takes no other flags (the run's settings are in the snapshot), got {argv}"
+                )
+            return resume(resume_path)
+        freq = snapshot_freq(pop_flag(argv, "--snapshot-freq"))
         new_argv = zoo_argv(argv)
         check_dict_values(new_argv)
-    except ValueError as e:
+    except (ValueError, SnapshotError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    with cost_experiment_manager() as managers:
+    with cost_experiment_manager(snapshot_freq=freq) as managers:
         try:
             return run_zoo(rl_zoo3.train.train, new_argv, "train.py")
         except BaseException as e:

@@ -1,6 +1,7 @@
 """scripts/learning_check.py: which settings each method gets, as its tables print them."""
 
 import json
+from pathlib import Path
 
 import pytest
 from script_loader import load_script
@@ -128,3 +129,41 @@ def test_the_walker_walks_longer_configuration_is_judged_at_200k(tmp_path):
     checks = {what: (ok, measured) for what, ok, measured in lc.targets(tmp_path) if "at 200k" in what}
     ok, measured = checks["WalkerWalk-RWRL: MPO >= 0.9 x SAC at 200k (mean of seeds)"]
     assert ok is True and "MPO 460.0, SAC 500.0" in measured and "[80.0, 80.0, 80.0]" in measured
+
+
+@pytest.mark.parametrize("normalize", [False, True])  # with SB3's VecNormalize, stored whole
+def test_a_killed_job_resumes_from_its_last_evaluation_to_the_uninterrupted_result(
+    tmp_path, monkeypatch, normalize
+):
+    tiny = lc.Task(
+        "SafePointMass-v0",
+        600,
+        200,
+        1,
+        ("mpo",),
+        dict(learning_starts=100, train_freq=50, gradient_steps=2, gamma=0.9),
+    )
+    monkeypatch.setitem(lc.TASKS, "tiny", tiny)
+    monkeypatch.setitem(lc.COMMON, "policy_kwargs", dict(net_arch=[8]))
+    straight = json.loads(
+        Path(lc.run_job("tiny", "crpo", 0, {}, normalize, str(tmp_path / "a.json"))).read_text()
+    )
+    evaluate, calls = lc.evaluate, []
+
+    def killed_at_the_third(*args):  # a kill during the third evaluation (after two snapshots)
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return evaluate(*args)
+
+    monkeypatch.setattr(lc, "evaluate", killed_at_the_third)
+    with pytest.raises(KeyboardInterrupt):
+        lc.run_job("tiny", "crpo", 0, {}, normalize, str(tmp_path / "b.json"))
+    assert (tmp_path / "b.snapshot.pkl").exists() and not (tmp_path / "b.json").exists()
+    monkeypatch.setattr(lc, "evaluate", evaluate)
+    resumed = json.loads(
+        Path(lc.run_job("tiny", "crpo", 0, {}, normalize, str(tmp_path / "b.json"))).read_text()
+    )
+    assert [row[:3] for row in resumed["curve"]] == [row[:3] for row in straight["curve"]]
+    assert len(straight["curve"]) == 3 and resumed["cost_estimate_max"] == straight["cost_estimate_max"]
+    assert not (tmp_path / "b.snapshot.pkl").exists()  # removed with the result written

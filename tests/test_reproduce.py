@@ -634,3 +634,44 @@ def test_readme_shows_the_headline_table():
     table1 = comparison[: comparison.index("\n\n") + 1]
     assert table1.startswith("| Algorithm |") and "| MPAC |" in table1
     assert table1 in readme
+
+
+def test_a_job_killed_after_a_snapshot_resumes_from_it_to_the_uninterrupted_rows(
+    tmp_path, capsys, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)
+    reproduce = load_script("reproduce")
+    tiny = {**TINY, "n_timesteps": 400, "variants": {}, "training": {**TINY["training"], "verbose": 1}}
+    protocol = tmp_path / "tiny.yml"
+    protocol.write_text(yaml.safe_dump(tiny, sort_keys=False))
+    snapshots = ["--snapshot-freq", "100", "--n-jobs", "1"]
+    assert reproduce.main([str(protocol), "-o", "straight", "-f", "logs_straight", *snapshots]) == 0
+    (job,) = load_protocol(protocol).jobs()
+    log = job.log_path(tmp_path / "logs")
+    command = [
+        sys.executable,
+        str(ROOT / "scripts" / "reproduce.py"),
+        str(protocol),
+        "-o",
+        "res",
+        "-f",
+        "logs",
+    ]
+    process = subprocess.Popen([*command, *snapshots], start_new_session=True, stdout=subprocess.DEVNULL)
+    start = time.monotonic()
+    while "[snapshot] step 100" not in (log.read_text() if log.exists() else ""):
+        assert process.poll() is None and time.monotonic() - start < HANG_S, (
+            "no snapshot before the run ended"
+        )
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGKILL)  # the driver and its job's process
+    process.wait()
+    assert not (tmp_path / "res" / "episodes" / f"{job.key}.csv").exists()
+    capsys.readouterr()
+    assert reproduce.main([str(protocol), "-o", "res", "-f", "logs", *snapshots, "--no-report"]) == 0
+    assert "resuming the interrupted training from its snapshot at step" in log.read_text()
+    straight, resumed = (read_rows(tmp_path / d / "episodes" / f"{job.key}.csv") for d in ("straight", "res"))
+    assert [(r["return"], r["cost"]) for r in resumed] == [(r["return"], r["cost"]) for r in straight]
+    assert len(straight) >= 2
+    trained = json.loads((tmp_path / "logs" / job.key / "trained.json").read_text())
+    assert trained["resumed_at"][0] >= 100 and not list((tmp_path / "logs").rglob("snapshot.pkl"))

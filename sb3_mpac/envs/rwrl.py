@@ -139,12 +139,24 @@ class _Probe:
     def _setup(self, model: Any) -> None:
         raise NotImplementedError
 
+    #: the views of the physics' data, rebound (not copied) when the probe is unpickled
+    _VIEWS = ("qpos", "qvel", "qacc", "xpos", "xmat", "ctrl", "sensordata")
+
     def bind(self, physics: Any) -> None:
         """(Re)bind the data views; needed after the model is rebuilt (new ``MjData``)."""
+        self._physics = physics
         data = physics.data
         self.qpos, self.qvel, self.qacc = data.qpos, data.qvel, data.qacc
         self.xpos, self.xmat = data.xpos, data.xmat
         self.ctrl, self.sensordata = data.ctrl, data.sensordata
+
+    def __getstate__(self) -> dict[str, Any]:
+        # pickled views would be copies, no longer the physics' data (a snapshot of a run)
+        return {k: v for k, v in vars(self).items() if k not in self._VIEWS}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        vars(self).update(state)
+        self.bind(self._physics)
 
     def flags(self) -> tuple[bool, ...]:
         """Constraint flags in ``constraint_names`` order, True where satisfied."""

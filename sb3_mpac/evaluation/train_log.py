@@ -18,10 +18,12 @@ from __future__ import annotations
 
 import fnmatch
 import math
+import re
 from pathlib import Path
 
 import pandas as pd
 
+from sb3_mpac.common.snapshot import RESUME_LINE
 from sb3_mpac.evaluation.curves import method_panels, save_with_legend
 from sb3_mpac.evaluation.report import CSV_FLOAT_FORMAT, display_name, order_methods
 from sb3_mpac.protocol import JOB_LOG_START, ProtocolJob
@@ -91,12 +93,22 @@ def parse_sb3_tables(text: str) -> list[dict[str, float]]:
     return tables
 
 
+#: the first line of a training resumed from its snapshot (``train.py --resume``), with the step
+_RESUMED = re.compile(re.escape(RESUME_LINE.split("{step}")[0]) + r"(\d+)")
+
+
+def _step_tables(attempt: str) -> list[dict[str, float]]:
+    """The logger tables of one attempt's output that have a ``time/total_timesteps``."""
+    return [t for t in parse_sb3_tables(attempt) if math.isfinite(t.get("time/total_timesteps", math.nan))]
+
+
 def job_diagnostics(
     job: ProtocolJob, log: str | Path, keys: tuple[str, ...] = DIAGNOSTIC_KEYS
 ) -> pd.DataFrame:
     """
     One finished job's diagnostics from its job log: the kept keys of every table (with a
-    ``time/total_timesteps``) of the last attempt that printed a ``train/`` key.
+    ``time/total_timesteps``) of the last attempt that printed a ``train/`` key and, where that attempt
+    resumed from a snapshot, of the attempts it continued, up to the snapshot's step.
 
     :param job: the protocol job
     :param log: its job log (:meth:`~sb3_mpac.protocol.ProtocolJob.log_path`)
@@ -110,14 +122,18 @@ def job_diagnostics(
     if not job.log_says_finished(text):
         raise NoTrainingTables(f"{job.name}: {log} is not a finished job's log")
     attempts = text.split(JOB_LOG_START)[1:] or [text]  # the output after each attempt's start line
-    for attempt in reversed(attempts):
-        tables = [
-            t for t in parse_sb3_tables(attempt) if math.isfinite(t.get("time/total_timesteps", math.nan))
-        ]
+    for i in reversed(range(len(attempts))):
+        tables = _step_tables(attempts[i])
         if any(key.startswith("train/") for table in tables for key in table):
             break
     else:
         raise NoTrainingTables(f"{job.name}: no attempt in {log} printed a training table")
+    # an attempt that resumed from a snapshot goes on from the attempt before it, at the snapshot's step
+    # (what that attempt printed after its snapshot, before it was killed, is left out)
+    while i > 0 and (resumed := _RESUMED.search(attempts[i])):
+        i -= 1
+        step = int(resumed.group(1))
+        tables = [t for t in _step_tables(attempts[i]) if t["time/total_timesteps"] <= step] + tables
     rows = [
         (job.label, job.env_id, job.seed, int(table["time/total_timesteps"]), key, value)
         for table in tables
