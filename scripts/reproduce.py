@@ -476,7 +476,7 @@ def _snapshot_to_resume(job: ProtocolJob, files: JobFiles) -> tuple[Path | None,
 
     :return: ``(snapshot, None)``, or ``(None, why not)`` (``why`` is ``None`` when there is nothing)
     """
-    from sb3_mpac.common.snapshot import SnapshotError, read_snapshot_header, source_hash
+    from sb3_mpac.common.snapshot import LOADED_SOURCE, SnapshotError, read_snapshot_header
     from sb3_mpac.zoo import SNAPSHOT_FILE
 
     found = sorted(files.train_dir.glob(f"{job.algo}/{job.env_id}_*/{SNAPSHOT_FILE}"))
@@ -490,7 +490,7 @@ def _snapshot_to_resume(job: ProtocolJob, files: JobFiles) -> tuple[Path | None,
         header = read_snapshot_header(found[0])
     except (OSError, EOFError, SnapshotError, pickle.UnpicklingError) as e:
         return None, f"its snapshot cannot be read: {e}"
-    if header["source"] != source_hash():
+    if header["source"] != LOADED_SOURCE:
         return None, "its snapshot was written by other package sources"
     return found[0], None
 

@@ -156,7 +156,7 @@ def test_a_snapshot_of_other_sources_is_refused(tmp_path, monkeypatch):
     model = MPAC("MlpPolicy", "SafePointMass-v0", policy_kwargs=dict(net_arch=[8]), train_freq=50)
     model.learn(100, callback=SnapshotCallback(tmp_path / "s.pkl", 50, verbose=0))
     assert read_snapshot_header(tmp_path / "s.pkl")["num_timesteps"] == 50
-    monkeypatch.setattr("sb3_mpac.common.snapshot.source_hash", lambda: "0" * 64)
+    monkeypatch.setattr("sb3_mpac.common.snapshot.LOADED_SOURCE", "0" * 64)
     with pytest.raises(SnapshotError, match=r"written by other sources of sb3_mpac .*restart the run"):
         load_snapshot(tmp_path / "s.pkl")
 

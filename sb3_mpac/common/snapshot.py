@@ -60,7 +60,7 @@ class SnapshotError(RuntimeError):
 
 
 def source_hash() -> str:
-    """SHA-256 of the package's Python sources (relative paths and contents), in a stable order."""
+    """SHA-256 of the package's Python sources (relative paths and contents), in a stable order, now."""
     root = Path(__file__).resolve().parents[1]
     digest = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
@@ -68,6 +68,11 @@ def source_hash() -> str:
         digest.update(b"\0")
         digest.update(path.read_bytes())
     return digest.hexdigest()
+
+
+#: the sources as this process loaded them (hashed at import, which is at the start of a training run):
+#: a file edited while the run goes on does not make its snapshots look like the edited code's
+LOADED_SOURCE = source_hash()
 
 
 # --------------------------------------------------------------------------- open files
@@ -222,7 +227,7 @@ def save_snapshot(
         "format": SNAPSHOT_FORMAT,
         "num_timesteps": int(model.num_timesteps),
         "total_timesteps": int(model._total_timesteps),
-        "source": source_hash(),
+        "source": LOADED_SOURCE,
         "algo": type(model).__name__,
         "in_learn": bool(in_learn),
         **(info or {}),
@@ -279,10 +284,10 @@ def load_snapshot(path: str | Path, check_source: bool = True) -> dict[str, Any]
     :raises SnapshotError: not a snapshot, other sources, or a file of the run that was cut since
     """
     header = read_snapshot_header(path)
-    if check_source and header["source"] != source_hash():
+    if check_source and header["source"] != LOADED_SOURCE:
         raise SnapshotError(
             f"{path} was written by other sources of sb3_mpac (hash {header['source'][:12]}, here "
-            f"{source_hash()[:12]}): resuming would mix two versions of the code; restart the run"
+            f"{LOADED_SOURCE[:12]}): resuming would mix two versions of the code; restart the run"
         )
     with open(path, "rb") as f:
         pickle.load(f)  # the header
