@@ -133,7 +133,7 @@ def test_resuming_in_python_ends_where_the_uninterrupted_run_ends(tmp_path):
         seed=4,
     )
     straight = MPAC("MlpPolicy", "SafePointMass-v0", **kwargs)
-    straight.learn(600, callback=SnapshotCallback(tmp_path / "ignored.pkl", 200, verbose=0))
+    straight.learn(600)  # no snapshots: taking them changes nothing either
     run = MPAC("MlpPolicy", "SafePointMass-v0", **kwargs)
     path = tmp_path / "snapshot.pkl"
     run.learn(600, callback=SnapshotCallback(path, 300, verbose=0))
