@@ -226,14 +226,21 @@ def run_job(
     # after each evaluation the job's state goes to an exact snapshot beside its result file: a killed
     # job resumes from its last evaluation, to the result it would have had (sb3_mpac.common.snapshot)
     snapshot = Path(path).with_name(f"{Path(path).stem}.snapshot.pkl")
+    # what the job is: a snapshot of another one (other --set, --normalize or task settings) is not resumed
+    what = dict(
+        settings=method_kwargs(method, task), overrides=overrides, normalize=normalize, task=repr(task)
+    )
+    identity = json.loads(json.dumps(what, default=repr))
     state = None
     if snapshot.exists():
         try:
             state = load_snapshot(snapshot)
-            print(
-                f"{task_name} {method} seed {seed}: resuming at step {state['num_timesteps']} from {snapshot}"
-            )
-        except (SnapshotError, OSError, EOFError) as e:
+            if state["extra"].get("identity", identity) != identity:
+                raise SnapshotError("it is a snapshot of other settings")
+            step = state["num_timesteps"]
+            print(f"{task_name} {method} seed {seed}: resuming at step {step} from {snapshot}")
+        except Exception as e:  # noqa: BLE001 (any snapshot that cannot be resumed: the job starts over)
+            state = None
             print(f"{task_name} {method} seed {seed}: starting over, not resuming {snapshot}: {e}")
     if state is not None:
         model, extra = state["model"], state["extra"]
@@ -262,8 +269,8 @@ def run_job(
             if snapshots:
                 extra = dict(eval_env=eval_env, curve=curve, watch=watch, seconds=time.time() - start)
                 try:
-                    save_snapshot(snapshot, model, in_learn=False, **extra)
-                except SnapshotError as e:  # the job goes on without them
+                    save_snapshot(snapshot, model, in_learn=False, identity=identity, **extra)
+                except Exception as e:  # noqa: BLE001 (not the job's error: it goes on without snapshots)
                     print(f"{task_name} {method} seed {seed}: {e}; going on without snapshots")
                     snapshots = False
     except Exception as exc:  # e.g. the divergence guard: recorded, not hidden

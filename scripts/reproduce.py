@@ -83,6 +83,8 @@ import shutil
 import subprocess
 import sys
 import time
+import traceback
+import zipfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -179,7 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=SNAPSHOT_FREQ,
         help=f"env steps between exact snapshots of each job's training, from which a killed job resumes "
-        f"(same result as uninterrupted; 0: none, a killed job restarts; default {SNAPSHOT_FREQ})",
+        f"(same result as uninterrupted; 0: no new snapshots; default {SNAPSHOT_FREQ})",
     )
     parser.add_argument("--no-report", action="store_true", help="train and evaluate only")
     return parser
@@ -411,7 +413,17 @@ def run_job_here(spec: dict[str, Any]) -> int:
             resumed_at = [*started.get("resumed_at", []), header["num_timesteps"]]
             started["resumed_at"] = resumed_at
             _write_atomic(files.train_dir / STARTED_MARKER, json.dumps(started, indent=1) + "\n")
-            rc = load_script(SCRIPTS / "train.py").main(["--resume", str(snapshot)])
+            try:
+                rc = load_script(SCRIPTS / "train.py").main(["--resume", str(snapshot)])
+            except Exception:
+                rc = 1
+                traceback.print_exc()
+            if rc:  # a snapshot that cannot be resumed is put aside: the next run starts over
+                snapshot.rename(snapshot.with_name(f"{snapshot.name}.failed"))
+                print(
+                    f"[reproduce] {job.name}: resuming {snapshot} failed; put aside, the next run starts over"
+                )
+                return rc
             earlier = float(header.get("train_seconds", 0.0))
         else:
             if files.train_dir.exists():
@@ -419,7 +431,12 @@ def run_job_here(spec: dict[str, Any]) -> int:
                 because = f" ({why})" if why else ""
                 print(f"[reproduce] {job.name}: removing {leftovers}{because}", flush=True)
                 shutil.rmtree(files.train_dir)
-            started = {"train": job.train_settings(), "versions": _versions()}  # the code as training starts
+            # what the training starts with: a snapshot resumes only under the same (see _snapshot_to_resume)
+            started = {
+                "train": job.train_settings(),
+                "zoo_hyperparams": job.zoo_hyperparams(),
+                "versions": _versions(),
+            }
             _write_atomic(files.train_dir / STARTED_MARKER, json.dumps(started, indent=1) + "\n")
             rc = load_script(SCRIPTS / "train.py").main(train_argv)
             earlier = 0.0
@@ -427,6 +444,10 @@ def run_job_here(spec: dict[str, Any]) -> int:
             return rc
         seconds["train"] = earlier + time.time() - start
         model = _trained_model_path(job, files)
+        steps = _saved_steps(model)
+        if steps is None or steps < job.n_timesteps:  # e.g. Ctrl-C: train.py saves what it has, exits 0
+            print(f"[reproduce] {job.name}: its training stopped at step {steps} of {job.n_timesteps}")
+            return 1
         marker = {"train": job.train_settings(), "model": model, "seconds": seconds["train"]}
         marker["versions"] = started["versions"]
         if started.get("resumed_at"):
@@ -484,8 +505,15 @@ def _snapshot_to_resume(job: ProtocolJob, files: JobFiles) -> tuple[Path | None,
         return None, None
     if len(found) > 1:
         return None, f"{len(found)} snapshots"
-    if _read_json(files.train_dir / STARTED_MARKER).get("train") != job.train_settings():
+    started = _read_json(files.train_dir / STARTED_MARKER)
+    if started.get("train") != job.train_settings():
         return None, "its snapshot was written with other training settings"
+    if "zoo_hyperparams" in started and started["zoo_hyperparams"] != job.zoo_hyperparams():
+        return None, f"zoo_hyperparams/{job.algo}.yml was edited since its training started"
+    now = _versions()
+    changed = [k for k in _RESUME_VERSIONS if started.get("versions", {}).get(k) != now.get(k)]
+    if changed:
+        return None, f"its training started with other {', '.join(changed)}"
     try:
         header = read_snapshot_header(found[0])
     except (OSError, EOFError, SnapshotError, pickle.UnpicklingError) as e:
@@ -493,6 +521,20 @@ def _snapshot_to_resume(job: ProtocolJob, files: JobFiles) -> tuple[Path | None,
     if header["source"] != LOADED_SOURCE:
         return None, "its snapshot was written by other package sources"
     return found[0], None
+
+
+def _saved_steps(model_zip: str) -> int | None:
+    """The step count a saved model's ``data`` records (``None`` if unreadable)."""
+    try:
+        with zipfile.ZipFile(model_zip) as z:
+            return int(json.loads(z.read("data"))["num_timesteps"])
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        return None
+
+
+#: what must be the same for a snapshot to resume: the code's environment (not the git commit, which
+#: changes with every commit of docs or results)
+_RESUME_VERSIONS = ("python", *RECORDED_PACKAGES, "cpu", "torch_cpu_capability")
 
 
 def _trained_model_path(job: ProtocolJob, files: JobFiles) -> str:

@@ -1,6 +1,7 @@
 """scripts/learning_check.py: which settings each method gets, as its tables print them."""
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -133,7 +134,7 @@ def test_the_walker_walks_longer_configuration_is_judged_at_200k(tmp_path):
 
 @pytest.mark.parametrize("normalize", [False, True])  # with SB3's VecNormalize, stored whole
 def test_a_killed_job_resumes_from_its_last_evaluation_to_the_uninterrupted_result(
-    tmp_path, monkeypatch, normalize
+    tmp_path, monkeypatch, capsys, normalize
 ):
     tiny = lc.Task(
         "SafePointMass-v0",
@@ -161,6 +162,10 @@ def test_a_killed_job_resumes_from_its_last_evaluation_to_the_uninterrupted_resu
         lc.run_job("tiny", "crpo", 0, {}, normalize, str(tmp_path / "b.json"))
     assert (tmp_path / "b.snapshot.pkl").exists() and not (tmp_path / "b.json").exists()
     monkeypatch.setattr(lc, "evaluate", evaluate)
+    if not normalize:  # a snapshot of other settings (here --set max_grad_norm=10) is not resumed
+        shutil.copy(tmp_path / "b.snapshot.pkl", tmp_path / "c.snapshot.pkl")
+        lc.run_job("tiny", "crpo", 0, {"max_grad_norm": 10.0}, normalize, str(tmp_path / "c.json"))
+        assert "starting over, not resuming" in capsys.readouterr().out
     resumed = json.loads(
         Path(lc.run_job("tiny", "crpo", 0, {}, normalize, str(tmp_path / "b.json"))).read_text()
     )

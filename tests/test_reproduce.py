@@ -675,3 +675,55 @@ def test_a_job_killed_after_a_snapshot_resumes_from_it_to_the_uninterrupted_rows
     assert len(straight) >= 2
     trained = json.loads((tmp_path / "logs" / job.key / "trained.json").read_text())
     assert trained["resumed_at"][0] >= 100 and not list((tmp_path / "logs").rglob("snapshot.pkl"))
+
+
+def test_a_snapshot_resumes_only_with_the_settings_zoo_entry_and_versions_it_started_with(tmp_path):
+    import pickle
+
+    from sb3_mpac.common.snapshot import LOADED_SOURCE, SNAPSHOT_FORMAT
+
+    reproduce = load_script("reproduce")
+    (job, _) = load_protocol(write_protocol(tmp_path / "tiny.yml")).jobs()
+    files = reproduce.JobFiles.of(job, tmp_path / "res", tmp_path / "logs")
+    snapshot = files.train_dir / job.algo / f"{job.env_id}_1" / "snapshot.pkl"
+    snapshot.parent.mkdir(parents=True)
+    header = {
+        "format": SNAPSHOT_FORMAT,
+        "num_timesteps": 100,
+        "total_timesteps": 200,
+        "source": LOADED_SOURCE,
+    }
+    snapshot.write_bytes(pickle.dumps(header))
+    started = {
+        "train": job.train_settings(),
+        "zoo_hyperparams": job.zoo_hyperparams(),
+        "versions": reproduce._versions(),
+    }
+
+    def decision(**changes) -> tuple:
+        (files.train_dir / reproduce.STARTED_MARKER).write_text(json.dumps({**started, **changes}))
+        return reproduce._snapshot_to_resume(job, files)
+
+    assert decision() == (snapshot, None)
+    assert (
+        decision(train={**started["train"], "seed": 99})[1]
+        == "its snapshot was written with other training settings"
+    )
+    assert "zoo_hyperparams/mpo.yml was edited" in decision(zoo_hyperparams={"gamma": 0.5})[1]
+    older = {**started["versions"], "torch": "0.0.1", "git_commit": "another"}
+    assert decision(versions=older)[1] == "its training started with other torch"  # the commit may differ
+    assert decision(versions={**started["versions"], "git_commit": "another", "git_dirty": True}) == (
+        snapshot,
+        None,
+    )
+    snapshot.write_bytes(pickle.dumps({**header, "source": "0" * 64}))
+    assert decision()[1] == "its snapshot was written by other package sources"
+    snapshot.write_bytes(b"not a pickle")
+    assert "cannot be read" in decision()[1]
+    # a saved model's step count, which says whether a training that exited 0 finished
+    import zipfile
+
+    with zipfile.ZipFile(tmp_path / "m.zip", "w") as z:
+        z.writestr("data", json.dumps({"num_timesteps": 150}))
+    assert reproduce._saved_steps(str(tmp_path / "m.zip")) == 150
+    assert reproduce._saved_steps(str(tmp_path / "none.zip")) is None
