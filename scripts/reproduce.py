@@ -410,8 +410,8 @@ def run_job_here(spec: dict[str, Any]) -> int:
                 flush=True,
             )
             started = _read_json(files.train_dir / STARTED_MARKER)
-            resumed_at = [*started.get("resumed_at", []), header["num_timesteps"]]
-            started["resumed_at"] = resumed_at
+            started["resumed_at"] = [*started.get("resumed_at", []), header["num_timesteps"]]
+            started["resumed_versions"] = [*started.get("resumed_versions", []), _versions()]
             _write_atomic(files.train_dir / STARTED_MARKER, json.dumps(started, indent=1) + "\n")
             try:
                 rc = load_script(SCRIPTS / "train.py").main(["--resume", str(snapshot)])
@@ -452,6 +452,7 @@ def run_job_here(spec: dict[str, Any]) -> int:
         marker["versions"] = started["versions"]
         if started.get("resumed_at"):
             marker["resumed_at"] = started["resumed_at"]
+            marker["resumed_versions"] = started["resumed_versions"]
         _write_atomic(files.train_dir / TRAINED_MARKER, json.dumps(marker, indent=1) + "\n")
     shutil.rmtree(files.staging, ignore_errors=True)
     eval_argv = job.eval_argv(files.train_dir, files.staging)
@@ -532,9 +533,9 @@ def _saved_steps(model_zip: str) -> int | None:
         return None
 
 
-#: what must be the same for a snapshot to resume: the code's environment (not the git commit, which
-#: changes with every commit of docs or results)
-_RESUME_VERSIONS = ("python", *RECORDED_PACKAGES, "cpu", "torch_cpu_capability")
+#: what must be the same for a snapshot to resume: the packages (not the git commit, which changes with
+#: every commit of docs or results, nor the CPU: another CPU's rounding is recorded, in ``resumed_versions``)
+_RESUME_VERSIONS = ("python", *RECORDED_PACKAGES)
 
 
 def _trained_model_path(job: ProtocolJob, files: JobFiles) -> str:

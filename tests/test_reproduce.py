@@ -675,6 +675,7 @@ def test_a_job_killed_after_a_snapshot_resumes_from_it_to_the_uninterrupted_rows
     assert len(straight) >= 2
     trained = json.loads((tmp_path / "logs" / job.key / "trained.json").read_text())
     assert trained["resumed_at"][0] >= 100 and not list((tmp_path / "logs").rglob("snapshot.pkl"))
+    assert trained["resumed_versions"][0]["cpu"] == trained["versions"]["cpu"]  # each attempt's machine
 
 
 def test_a_snapshot_resumes_only_with_the_settings_zoo_entry_and_versions_it_started_with(tmp_path):
@@ -710,8 +711,10 @@ def test_a_snapshot_resumes_only_with_the_settings_zoo_entry_and_versions_it_sta
         == "its snapshot was written with other training settings"
     )
     assert "zoo_hyperparams/mpo.yml was edited" in decision(zoo_hyperparams={"gamma": 0.5})[1]
-    older = {**started["versions"], "torch": "0.0.1", "git_commit": "another"}
-    assert decision(versions=older)[1] == "its training started with other torch"  # the commit may differ
+    older = {**started["versions"], "torch": "0.0.1", "git_commit": "another", "cpu": "another CPU"}
+    assert (
+        decision(versions=older)[1] == "its training started with other torch"
+    )  # the commit, CPU may differ
     assert decision(versions={**started["versions"], "git_commit": "another", "git_dirty": True}) == (
         snapshot,
         None,
