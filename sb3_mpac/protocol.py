@@ -120,6 +120,8 @@ RESERVED_HYPERPARAMS: dict[str, str] = {
 ZOO_HYPERPARAMS: tuple[str, ...] = ("policy", "normalize", "n_envs", "monitor_kwargs")
 #: how each attempt at a job starts in its job log (:meth:`ProtocolJob.log_path`; reproduce.py writes it)
 JOB_LOG_START = "#### reproduce.py job start"
+#: what ``train.py --resume`` prints first (job logs are split at it: see ``train_log.job_diagnostics``)
+RESUME_LINE = "[snapshot] resuming at step {step} from {path}"
 _LABEL = re.compile(r"[a-z][a-z0-9_]*")
 
 

@@ -193,7 +193,8 @@ def snapshot_freq(value: str | None) -> int:
 def resume(path: str) -> int:
     """Finish the run whose snapshot is ``path`` (``--resume``) and save it as the Zoo would have."""
     import sb3_mpac  # noqa: F401  (registers the envs)
-    from sb3_mpac.common.snapshot import RESUME_LINE, load_snapshot
+    from sb3_mpac.common.snapshot import load_snapshot
+    from sb3_mpac.protocol import RESUME_LINE
     from sb3_mpac.zoo import register_zoo_algos
 
     register_zoo_algos()

@@ -179,6 +179,28 @@ def test_a_run_with_an_unpicklable_part_says_what_a_snapshot_needs(tmp_path):
     assert model.num_timesteps == 200 and len(seen) == 1 and not list(tmp_path.iterdir())
 
 
+class _RaisesWhenPickled:
+    def __init__(self, error: BaseException):
+        self.error = error
+
+    def __reduce__(self):
+        raise self.error
+
+
+@pytest.mark.parametrize("error", [ValueError("odd state"), KeyboardInterrupt()])
+def test_any_failure_while_writing_leaves_no_partial_file(tmp_path, error):
+    # an error a pickler does not usually raise is a SnapshotError too; an interrupt stays an interrupt;
+    # neither leaves the half-written temporary file, and the previous snapshot stays
+    model = MPAC("MlpPolicy", "SafePointMass-v0", policy_kwargs=dict(net_arch=[8]))
+    save_snapshot(tmp_path / "s.pkl", model, in_learn=False)
+    before = (tmp_path / "s.pkl").read_bytes()
+    model.odd = _RaisesWhenPickled(error)
+    expected = SnapshotError if isinstance(error, Exception) else type(error)
+    with pytest.raises(expected):
+        save_snapshot(tmp_path / "s.pkl", model, in_learn=False)
+    assert [p.name for p in tmp_path.iterdir()] == ["s.pkl"] and (tmp_path / "s.pkl").read_bytes() == before
+
+
 def test_the_snapshot_frequency_must_be_positive():
     with pytest.raises(ValueError, match=r"every must be a positive number of env steps, got 0"):
         SnapshotCallback("s.pkl", 0)

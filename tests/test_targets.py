@@ -212,3 +212,28 @@ def test_td_policy_draws_the_next_actions():
     th.testing.assert_close(targets_of(model, seed=5), online_policy)
     with pytest.raises(ValueError, match=r"td_policy must be one of \('target', 'online'\), got 'behaviour'"):
         MPAC("MlpPolicy", SafePointMassEnv(), **{**TINY, "td_policy": "behaviour"})
+
+
+@pytest.mark.parametrize("k", [1, 3])
+def test_cost_target_action_mean_is_the_deterministic_policys_target(k):
+    # cost_target_action="mean": the cost head's target takes the target policy's mean next action
+    # (Q_c of the deterministic policy), the reward heads' targets stay those of the sampled actions
+    model = noisy_model(target_action_samples=k)
+    sampled = targets_of(model, seed=4)
+    model.cost_target_action = "mean"
+    mean = targets_of(model, seed=4)
+    th.testing.assert_close(mean[:-1], sampled[:-1])
+    assert not th.allclose(mean[-1], sampled[-1])
+    # ... which is the sampled target with the action noise switched off
+    model.cost_target_action = "sampled"
+    draw = model._draw_noise
+
+    def without_action_noise(batch: int):
+        noise = draw(batch)
+        return noise._replace(target_action=th.zeros_like(noise.target_action))
+
+    model._draw_noise = without_action_noise
+    th.testing.assert_close(targets_of(model, seed=4)[-1], mean[-1])
+    expected = r"cost_target_action must be one of \('sampled', 'mean'\), got 'mode'"
+    with pytest.raises(ValueError, match=expected):
+        MPAC("MlpPolicy", SafePointMassEnv(), **{**TINY, "cost_target_action": "mode"})

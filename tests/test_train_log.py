@@ -167,7 +167,7 @@ def test_training_curves_writes_the_diagnostics_keeps_those_of_jobs_logged_elsew
 
 
 def test_a_resumed_training_continues_the_tables_of_the_attempt_it_resumed(tmp_path, job):
-    from sb3_mpac.common.snapshot import RESUME_LINE
+    from sb3_mpac.protocol import RESUME_LINE
 
     log = tmp_path / f"{job.key}.log"
     resumed = RESUME_LINE.format(step=4000, path="logs/x/snapshot.pkl") + "\n"
@@ -175,10 +175,14 @@ def test_a_resumed_training_continues_the_tables_of_the_attempt_it_resumed(tmp_p
     first = attempt(job, sb3_table(2000, 0.1), sb3_table(4000, 0.2), sb3_table(6000, 0.9), finished=False)
     second = attempt(job, resumed, sb3_table(6000, 0.3), sb3_table(8000, 0.4), finished=False)
     resumed_again = RESUME_LINE.format(step=8000, path="logs/x/snapshot.pkl") + "\n"
+    died_loading = attempt(job, "Traceback (most recent call last): ...\n", finished=False)
     third = attempt(job, resumed_again, sb3_table(10000, 0.5))
-    log.write_text(attempt(job, sb3_table(2000, 0.7), finished=False) + first + second + third)
+    log.write_text(
+        attempt(job, sb3_table(2000, 0.7), finished=False) + first + second + died_loading + third
+    )
     rows = job_diagnostics(job, log).query("key == 'train/cost_mode_fraction'")
-    # the attempt before the first (a fresh start: its leftovers were removed) is not read
+    # the attempt before the first (a fresh start: its leftovers were removed) is not read, and the one
+    # that died while loading the snapshot is walked past
     assert list(zip(rows.timesteps, rows.value, strict=True)) == [
         (2000, 0.1),
         (4000, 0.2),

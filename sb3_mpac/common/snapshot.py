@@ -51,8 +51,6 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 #: bumped when the layout of a snapshot file changes
 SNAPSHOT_FORMAT = 1
-#: what ``train.py --resume`` prints first (job logs are split at it: see ``train_log.job_diagnostics``)
-RESUME_LINE = "[snapshot] resuming at step {step} from {path}"
 
 
 class SnapshotError(RuntimeError):
@@ -250,8 +248,10 @@ def save_snapshot(
             _SnapshotPickler(f, protocol=pickle.HIGHEST_PROTOCOL).dump(state)
             f.flush()
             os.fsync(f.fileno())
-    except (pickle.PicklingError, TypeError, AttributeError, RecursionError, OSError, SnapshotError) as e:
+    except BaseException as e:  # nothing half-written is left behind, whatever stopped the write
         tmp.unlink(missing_ok=True)
+        if not isinstance(e, Exception):  # (KeyboardInterrupt, SystemExit: not a snapshot error)
+            raise
         raise SnapshotError(
             f"cannot snapshot this run ({type(e).__name__}: {e}); snapshots need picklable envs, "
             "callbacks and logger outputs (no progress bar, no compiled or CUDA-graph networks)"

@@ -23,10 +23,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from sb3_mpac.common.snapshot import RESUME_LINE
 from sb3_mpac.evaluation.curves import method_panels, save_with_legend
 from sb3_mpac.evaluation.report import CSV_FLOAT_FORMAT, display_name, order_methods
-from sb3_mpac.protocol import JOB_LOG_START, ProtocolJob
+from sb3_mpac.protocol import JOB_LOG_START, RESUME_LINE, ProtocolJob
 
 DIAGNOSTIC_COLUMNS = ("label", "env", "seed", "timesteps", "key", "value")
 #: the keys kept (shell patterns): the safety switch and multiplier, the weights, the cost, the policy
@@ -131,8 +130,10 @@ def job_diagnostics(
     # an attempt that resumed from a snapshot goes on from the attempt before it, at the snapshot's step
     # (what that attempt printed after its snapshot, before it was killed, is left out)
     while i > 0 and (resumed := _RESUMED.search(attempts[i])):
-        i -= 1
         step = int(resumed.group(1))
+        i -= 1
+        while i > 0 and not _step_tables(attempts[i]):  # it died before a table (e.g. while resuming)
+            i -= 1
         tables = [t for t in _step_tables(attempts[i]) if t["time/total_timesteps"] <= step] + tables
     rows = [
         (job.label, job.env_id, job.seed, int(table["time/total_timesteps"]), key, value)

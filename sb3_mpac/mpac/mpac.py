@@ -90,6 +90,8 @@ E_STEPS = ("composite", "per_component")
 CONSTRAINT_STATES = ("replay", "recent")
 #: How the cost enters the per-component E-steps under the Lagrangian (``cost_e_step``)
 COST_E_STEPS = ("mixture", "penalty")
+#: The next action of the cost head's TD target (``cost_target_action``)
+COST_TARGET_ACTIONS = ("sampled", "mean")
 
 
 class _BlockProgress:
@@ -236,6 +238,16 @@ class MPAC(OffPolicyAlgorithm):
     :param td_policy: Which policy draws the TD targets' next actions a' ~ pi(s'): ``"target"`` (the
         target actor: Acme, the RAMU reference) or ``"online"`` (the policy being trained, as Eq. 29
         writes Q(s', pi(s')), and as SAC does)
+    :param cost_target_action: The next action of the cost head's TD target. ``"sampled"`` (Eq. 29,
+        as for the reward heads): ``a' ~ pi(s')``, so ``Q_c`` is the cost-to-go of the exploring
+        policy. ``"mean"``: the target policy's mean action, so ``Q_c`` is the cost-to-go of the
+        deterministic policy, the one evaluated and deployed (``predict(deterministic=True)``), and
+        the constraint (and the cost's share of the E-step) holds that policy to the budget. Measured
+        on the cartpole: the exploring policy's episodes cost 138-290 while the deterministic one's
+        cost 33-64, and a multiplier driven by the former cycled between 0 and 2.5, sending the
+        deterministic policy to the rest at each peak (docs/rest_trap.md). The TD3-style target of a
+        deterministic policy (Fujimoto et al. 2018), here for the cost head only; costs one more
+        target-critic pass on the next states
     :param target_action_samples: Next actions K drawn from the target actor per (perturbed) next
         state; the target critic's values are averaged over them before the risk measure, so that
         the risk is over the perturbed models of E_{a' ~ pi}[Q(s', a')] (Eq. 7-8), not over action noise
@@ -402,6 +414,7 @@ class MPAC(OffPolicyAlgorithm):
         e_step_critic: str = "online",
         td_policy: str = "target",
         target_action_samples: int = 1,
+        cost_target_action: str = "sampled",
         shared_target_noise: bool = True,
         clip_critic_actions: bool = True,
         kl_epsilon: float = 0.1,
@@ -485,6 +498,7 @@ class MPAC(OffPolicyAlgorithm):
         self.e_step_critic = e_step_critic
         self.td_policy = td_policy
         self.target_action_samples = target_action_samples
+        self.cost_target_action = cost_target_action
         self.shared_target_noise = shared_target_noise
         self.clip_critic_actions = clip_critic_actions
         self.kl_epsilon = kl_epsilon
@@ -591,6 +605,7 @@ class MPAC(OffPolicyAlgorithm):
             require_number("perturbation_epsilon", self.perturbation_epsilon, low_open=False)
         require_choice("e_step_critic", self.e_step_critic, ("target", "online"))
         require_choice("td_policy", self.td_policy, ("target", "online"))
+        require_choice("cost_target_action", self.cost_target_action, COST_TARGET_ACTIONS)
         require_choice("safety", self.safety, SAFETY_MODES)
         require_choice("e_step", self.e_step, E_STEPS)
         require_choice("weighting", self.weighting, WEIGHTINGS)
@@ -1032,10 +1047,19 @@ class MPAC(OffPolicyAlgorithm):
             action_noise = action_noise.unsqueeze(1).expand(k, n_samples, batch, -1)
             action_noise = action_noise.reshape(k, n_samples * batch, -1)
         policy = self.actor if self.td_policy == "online" else self.actor_target
-        next_actions = self._critic_actions(policy.sample(flat, k, noise=action_noise))
-        # K action batches per state: row k * (n * B) + j goes with next state j
-        q_next = self.critic_target.heads(flat, next_actions.reshape(k * n_samples * batch, -1))
-        q_next = self._twin_reduce(q_next).view(-1, k, n_samples, batch).mean(dim=1)  # (H, n, B)
+        mean, std = policy(flat)
+        next_actions = mean + std * action_noise  # (K, n * B, A)
+        if self.cost_target_action == "mean":  # one more action batch: the cost head's
+            next_actions = th.cat([next_actions, mean.unsqueeze(0)])
+        rows = next_actions.shape[0]
+        next_actions = self._critic_actions(next_actions)
+        # K (+ 1) action batches per state: row k * (n * B) + j goes with next state j
+        q_next = self.critic_target.heads(flat, next_actions.reshape(rows * n_samples * batch, -1))
+        q_next = self._twin_reduce(q_next).view(-1, rows, n_samples, batch)
+        if self.cost_target_action == "mean":  # the reward heads' mean over the K sampled actions
+            q_next = th.cat([q_next[:-1, :k].mean(dim=1), q_next[-1:, k]])  # (H, n, B)
+        else:
+            q_next = q_next.mean(dim=1)  # (H, n, B)
         rho = risk_aggregate(q_next, self._risk_weights, self._higher_is_worse)  # (H, B)
         rewards = th.cat([data.vector_rewards, data.costs], dim=1).T  # (H, B)
         return rewards + self.gamma * (1.0 - data.dones.T) * rho
