@@ -103,15 +103,26 @@ def has_flag(argv: Sequence[str], names: tuple[str, ...]) -> bool:
     return any(arg in names or any(arg.startswith(f"{n}=") for n in names) for arg in argv)
 
 
-def flag_value(argv: Sequence[str], names: tuple[str, ...]) -> str | None:
-    """The value of the first of the flags ``names`` on a command line (``None`` if absent)."""
+def find_flag(argv: Sequence[str], names: tuple[str, ...]) -> tuple[int, int, str | None] | None:
+    """
+    Where the first of the flags ``names`` is on a command line, as ``name VALUE`` or ``name=VALUE``.
+
+    :return: ``(index, entries, value)``: its position, how many entries of ``argv`` it takes (2 or 1)
+        and its value (``None`` for a ``name`` with nothing after it); ``None`` if absent
+    """
     for i, arg in enumerate(argv):
         for name in names:
-            if arg == name and i + 1 < len(argv):
-                return argv[i + 1]
+            if arg == name:
+                return i, 2, argv[i + 1] if i + 1 < len(argv) else None
             if arg.startswith(f"{name}="):
-                return arg.split("=", 1)[1]
+                return i, 1, arg.split("=", 1)[1]
     return None
+
+
+def flag_value(argv: Sequence[str], names: tuple[str, ...]) -> str | None:
+    """The value of the first of the flags ``names`` on a command line (``None`` if absent)."""
+    found = find_flag(argv, names)
+    return None if found is None else found[2]
 
 
 def run_zoo(entry: Callable[[], object], argv: Sequence[str], prog: str) -> int:

@@ -50,7 +50,7 @@ from pathlib import Path
 
 from sb3_mpac.common.arguments import HyperparameterError
 from sb3_mpac.common.buffers import IncompatibleBufferError
-from sb3_mpac.zoo import flag_value, has_flag
+from sb3_mpac.zoo import find_flag, flag_value, has_flag
 
 #: Table 2 defaults applied to sb3_mpac algos when the flag is not on the command line
 PAPER_DEFAULTS: tuple[tuple[tuple[str, ...], str], ...] = (
@@ -164,17 +164,14 @@ def check_dict_values(argv: list[str]) -> None:
 
 def pop_flag(argv: list[str], name: str) -> str | None:
     """Remove ``name VALUE`` (or ``name=VALUE``) from ``argv`` and return the value (``None`` if absent)."""
-    for i, arg in enumerate(argv):
-        if arg == name:
-            if i + 1 >= len(argv):
-                raise ValueError(f"{name} needs a value")
-            value = argv[i + 1]
-            del argv[i : i + 2]
-            return value
-        if arg.startswith(f"{name}="):
-            del argv[i]
-            return arg.split("=", 1)[1]
-    return None
+    found = find_flag(argv, (name,))
+    if found is None:
+        return None
+    i, entries, value = found
+    if value is None:
+        raise ValueError(f"{name} needs a value")
+    del argv[i : i + entries]
+    return value
 
 
 def snapshot_freq(value: str | None) -> int:

@@ -271,3 +271,14 @@ def test_params_values_that_the_zoo_cannot_evaluate_say_how_to_quote(tmp_path, c
         ("-params", "-1"),
         ("--env-kwargs", "c:'x'"),
     ]
+
+
+def test_pop_flag_takes_either_spelling_and_says_when_a_value_is_missing():
+    train = load_script("train")
+    argv = ["--algo", "mpo", "--snapshot-freq", "500", "-n", "10"]
+    assert train.pop_flag(argv, "--snapshot-freq") == "500" and argv == ["--algo", "mpo", "-n", "10"]
+    argv = ["--resume=logs/x/snapshot.pkl", "--algo", "mpo"]
+    assert train.pop_flag(argv, "--resume") == "logs/x/snapshot.pkl" and argv == ["--algo", "mpo"]
+    assert train.pop_flag(argv, "--resume") is None and argv == ["--algo", "mpo"]
+    with pytest.raises(ValueError, match="--snapshot-freq needs a value"):
+        train.pop_flag(["--algo", "mpo", "--snapshot-freq"], "--snapshot-freq")
