@@ -480,6 +480,33 @@ def test_pid_lagrangian_follows_the_violation_and_survives_save_load(tmp_path):
     assert th.equal(loaded.pid_state, model.pid_state) and loaded.lagrangian_pid == [0.5, 0.01, 0.0]
 
 
+def test_the_constraint_on_recent_episodes_is_their_mean_cost_on_the_budgets_scale():
+    from sb3_mpac.common.arguments import HyperparameterError
+    from sb3_mpac.common.safety import PID_PREVIOUS, discounted_budget
+
+    # Cost 1 at every step of 50-step episodes: each finished episode costs 50
+    env = SafePointMassEnv(max_episode_steps=50, hazard_radius=10.0)
+    model = tiny(
+        env, safety="lagrangian", constraint_states="episodes", constraint_episodes=3, cost_limit=20.0,
+        cost_horizon=50, lagrangian_pid=[0.5, 0.01, 0.0],
+    )
+    assert model.recent_episode_cost() == pytest.approx(model.cost_budget)  # no episode yet: no violation
+    model.learn(250)
+    assert list(model.ep_cost_buffer) == [50.0] * 5
+    # what the last update compared with the budget: (50 / 50) / (1 - gamma), against (20 / 50) / (1 - gamma)
+    expected = discounted_budget(50.0, 50, model.gamma)
+    assert model.recent_episode_cost() == pytest.approx(expected)
+    assert float(model.pid_state[PID_PREVIOUS]) == pytest.approx(expected, rel=1e-6)
+    assert model.logger.name_to_value["train/cost_estimate"] == pytest.approx(expected, rel=1e-6)
+    # only the last constraint_episodes count
+    model.ep_cost_buffer.extend([0.0, 0.0, 30.0])
+    assert model.recent_episode_cost() == pytest.approx(discounted_budget(10.0, 50, model.gamma))
+    with pytest.raises(ValueError, match=r"constraint_episodes=200 is more than the 100 episodes kept"):
+        tiny(safety="lagrangian", constraint_states="episodes", constraint_episodes=200)
+    with pytest.raises(HyperparameterError, match="constraint_episodes"):
+        tiny(safety="lagrangian", constraint_states="episodes", constraint_episodes=0)
+
+
 def test_pid_lagrangian_bad_input_is_refused():
     from sb3_mpac.common.arguments import HyperparameterError
 

@@ -87,7 +87,7 @@ def _user_stacklevel() -> int:
 SAFETY_MODES = ("crpo", "lagrangian", None)
 WEIGHTINGS = ("influence", "fixed")
 E_STEPS = ("composite", "per_component")
-CONSTRAINT_STATES = ("replay", "recent")
+CONSTRAINT_STATES = ("replay", "recent", "episodes")
 #: How the cost enters the per-component E-steps under the Lagrangian (``cost_e_step``)
 COST_E_STEPS = ("mixture", "penalty")
 #: The next action of the cost head's TD target (``cost_target_action``)
@@ -242,12 +242,10 @@ class MPAC(OffPolicyAlgorithm):
         as for the reward heads): ``a' ~ pi(s')``, so ``Q_c`` is the cost-to-go of the exploring
         policy. ``"mean"``: the target policy's mean action, so ``Q_c`` is the cost-to-go of the
         deterministic policy, the one evaluated and deployed (``predict(deterministic=True)``), and
-        the constraint (and the cost's share of the E-step) holds that policy to the budget. Measured
-        on the cartpole: the exploring policy's episodes cost 138-290 while the deterministic one's
-        cost 33-64, and a multiplier driven by the former cycled between 0 and 2.5, sending the
-        deterministic policy to the rest at each peak (docs/rest_trap.md). The TD3-style target of a
-        deterministic policy (Fujimoto et al. 2018), here for the cost head only; costs one more
-        target-critic pass on the next states
+        the constraint (and the cost's share of the E-step) is on that policy: the TD3-style target of
+        a deterministic policy (Fujimoto et al. 2018), for the cost head only; one more target-critic
+        pass on the next states. For tasks where exploration costs much more than the mean action
+        (on the cartpole the two were measured close: ``scripts/cost_estimate_check.py``)
     :param target_action_samples: Next actions K drawn from the target actor per (perturbed) next
         state; the target critic's values are averaged over them before the risk measure, so that
         the risk is over the perturbed models of E_{a' ~ pi}[Q(s', a')] (Eq. 7-8), not over action noise
@@ -311,7 +309,18 @@ class MPAC(OffPolicyAlgorithm):
         ``Q_C(s, pi(s))``, at the policy's mean action) over ``batch_size`` states drawn from the newest
         ``constraint_window`` transitions, the states the policy visits now: a replay batch is mostly
         older states the policy has left, whose costs keep the estimate above the budget long after
-        the policy's own episodes are within it
+        the policy's own episodes are within it. ``"episodes"``: no critic at all, the mean cost of the
+        last ``constraint_episodes`` finished training episodes, on the critic's scale
+        ``(C / cost_horizon) / (1 - gamma)`` so that it compares with the discounted budget as the
+        episodes' cost compares with B (and the PID gains mean the same); the episodic cost of recent
+        on-policy data that the PID Lagrangian of Stooke et al. 2020 is defined on. Before the first
+        episode has finished the estimate is the budget (no violation either way). Measured on the
+        cartpole (docs/rest_trap.md): the risk-averse cost critic's ``Q_c(s, pi(s))`` was 13.8 on the
+        states of a policy whose episodes cost 0, and above the budget for most of the steps where
+        every training episode cost less than 100, so the multiplier held a policy within budget at
+        the rest
+    :param constraint_episodes: How many of the newest finished training episodes
+        ``constraint_states="episodes"`` averages (at most ``stats_window_size``)
     :param constraint_window: How many of the newest transitions ``constraint_states="recent"`` draws
         from (10 episodes of 1000 steps by default)
     :param safety: ``"crpo"`` (switch the E-step to minimizing cost while the estimate exceeds the
@@ -436,6 +445,7 @@ class MPAC(OffPolicyAlgorithm):
         cost_e_step: str = "mixture",
         constraint_states: str = "replay",
         constraint_window: int = 10_000,
+        constraint_episodes: int = 10,
         safety: str | None = "crpo",
         cost_limit: float = 100.0,
         cost_horizon: int = 1000,
@@ -520,6 +530,7 @@ class MPAC(OffPolicyAlgorithm):
         self.cost_e_step = cost_e_step
         self.constraint_states = constraint_states
         self.constraint_window = constraint_window
+        self.constraint_episodes = constraint_episodes
         self.safety = safety
         self.cost_limit = cost_limit
         self.cost_horizon = cost_horizon
@@ -579,6 +590,12 @@ class MPAC(OffPolicyAlgorithm):
             require_int(name, getattr(self, name))
         for name in ("target_update_interval", "influence_iters", "cost_horizon", "constraint_window"):
             require_int(name, getattr(self, name))
+        require_int("constraint_episodes", self.constraint_episodes)
+        if self.constraint_episodes > self._stats_window_size:
+            raise ValueError(
+                f"constraint_episodes={self.constraint_episodes} is more than the {self._stats_window_size} "
+                "episodes kept (stats_window_size): raise stats_window_size or lower constraint_episodes"
+            )
         if self.actor_target_update_interval is not None:
             require_int("actor_target_update_interval", self.actor_target_update_interval)
         require_int("verbose", self.verbose, minimum=0)
@@ -761,6 +778,8 @@ class MPAC(OffPolicyAlgorithm):
                 weights = per_component("fixed_weights", weights, self.component_names, 1.0, allow_zero=True)
             self._fixed_phi = fixed_weights(weights, m, device=device)
         self.cost_budget = discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
+        # constraint_states="episodes": the recent episodes' cost, set before each train() call
+        self._episode_cost_estimate = th.tensor(self.cost_budget, device=device)
         ranges = self._declared_ranges()
         # Where the clip or the guard uses a declared range, every stored value is checked against it
         self._checked_ranges = None
@@ -867,6 +886,8 @@ class MPAC(OffPolicyAlgorithm):
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
         self._refresh_value_scale()
+        if self.constraint_states == "episodes":
+            self._episode_cost_estimate.fill_(self.recent_episode_cost())
         block: list[th.Tensor] = []  # every update's statistics (the guard's entries last)
         n_stats, first = len(self._stat_names), self._n_updates
         progress = _BlockProgress(self, gradient_steps)
@@ -1146,11 +1167,25 @@ class MPAC(OffPolicyAlgorithm):
             return self.pid_state[PID_MULTIPLIER].clone()
         return multiplier_value(self.raw_lagrange_multiplier).detach()
 
+    def recent_episode_cost(self) -> float:
+        """
+        ``constraint_states="episodes"``'s estimate: the mean cost of the last ``constraint_episodes``
+        finished training episodes on the discounted budget's scale, ``(C / cost_horizon) / (1 - gamma)``
+        (the budget itself while no episode has finished).
+        """
+        costs = list(self.ep_cost_buffer or [])[-self.constraint_episodes :]
+        if not costs:
+            return float(self.cost_budget)
+        return discounted_budget(float(np.mean(costs)), self.cost_horizon, self.gamma)
+
     def _constraint_estimate(self, q_cost: th.Tensor, constraint_obs: th.Tensor) -> th.Tensor:
         """
-        The cost estimate the constraint compares with the budget: the mean of ``q_cost`` (the replay
-        batch's sampled actions) or, with recent states given, ``Q_c(s, pi(s))`` averaged over them.
+        The cost estimate the constraint compares with the budget: the recent episodes' cost
+        (``constraint_states="episodes"``), the mean of ``q_cost`` (the replay batch's sampled actions)
+        or, with recent states given, ``Q_c(s, pi(s))`` averaged over them.
         """
+        if self.constraint_states == "episodes":
+            return self._episode_cost_estimate.clone()
         if constraint_obs.shape[0] == 0:
             return q_cost.mean()
         states = self.policy.obs_features(constraint_obs)
@@ -1541,6 +1576,7 @@ class MPAC(OffPolicyAlgorithm):
             "actor_target",
             "critic_target",
             "ep_cost_buffer",
+            "_episode_cost_estimate",
             "_ep_cost_running",
             "_risk_weights",
             "_higher_is_worse",

@@ -1,0 +1,134 @@
+"""Which policy's cost a trained model's constraint estimate measures: the exploring or the deterministic.
+
+Example::
+
+    python scripts/cost_estimate_check.py --algo mpac --env CartpoleSwingup-RWRL \\
+        --model logs/mpac/CartpoleSwingup-RWRL_1/CartpoleSwingup-RWRL.zip --episodes 3
+
+The model acts for ``--episodes`` episodes twice: with its mean action (``predict(deterministic=True)``,
+the policy the Zoo evaluates and users deploy) and with sampled actions (the exploring policy that
+collects its training data). At every visited state the script takes the model's constraint estimate
+``Q_c(s, mean action)`` (the cost head, twins reduced as in training: the quantity
+``constraint_states="recent"`` compares with the budget) and the discounted cost that actually followed,
+``sum_k gamma^k c_{t+k}``, over the states at least ``--tail`` steps before the episode's end (so the cut
+at the end biases the realized sum by at most ``gamma^tail``). Printed: one markdown row per policy with
+its episode cost, the mean estimate and the mean realized discounted cost over those states, and the
+discounted budget. The estimate matches the policy whose cost the critic learned: the sampled one's
+with ``cost_target_action="sampled"``, the mean one's with ``"mean"``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+import numpy as np
+
+
+def discounted_to_go(costs: np.ndarray, gamma: float) -> np.ndarray:
+    """``G_t = sum_k gamma^k c_{t+k}`` of one episode's per-step costs (the sum ends with the episode)."""
+    out = np.zeros(len(costs))
+    running = 0.0
+    for t in range(len(costs) - 1, -1, -1):
+        running = costs[t] + gamma * running
+        out[t] = running
+    return out
+
+
+def rollout(model: Any, env: Any, seed: int, deterministic: bool) -> tuple[np.ndarray, np.ndarray]:
+    """One episode of ``model``: the observations it acted on and the per-step costs."""
+    obs, _ = env.reset(seed=seed)
+    states, costs = [], []
+    while True:
+        action, _ = model.predict(obs, deterministic=deterministic)
+        states.append(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        costs.append(float(info.get("cost", 0.0)))
+        if terminated or truncated:
+            return np.asarray(states), np.asarray(costs)
+
+
+def cost_estimates(model: Any, states: np.ndarray) -> np.ndarray:
+    """The model's ``Q_c(s, mean action)`` at each state, as its constraint estimate takes it."""
+    import torch as th
+
+    with th.no_grad():
+        obs = model.policy.obs_features(th.as_tensor(states, dtype=th.float32, device=model.device))
+        mean = model._critic_actions(model.actor(obs)[0])
+        critic = model.critic if model.e_step_critic == "online" else model.critic_target
+        return model._twin_reduce(critic.heads(obs, mean))[-1].cpu().numpy()
+
+
+def check_table(model: Any, env_id: str, episodes: int, seed: int, tail: int) -> str:
+    """The markdown table described in the module docstring."""
+    import gymnasium as gym
+
+    env = gym.make(env_id)
+    rows = [
+        "| actions | episode cost | estimate Q_c(s, mean action) | realized discounted cost "
+        "| discounted budget |",
+        "|---|---|---|---|---|",
+    ]
+    try:
+        for deterministic in (True, False):
+            episode_costs, estimates, realized = [], [], []
+            for episode in range(episodes):
+                states, costs = rollout(model, env, seed + episode, deterministic)
+                keep = max(len(costs) - tail, 1)
+                episode_costs.append(costs.sum())
+                estimates.append(cost_estimates(model, states[:keep]))
+                realized.append(discounted_to_go(costs, model.gamma)[:keep])
+            rows.append(
+                f"| {'mean (evaluated)' if deterministic else 'sampled (exploring)'} "
+                f"| {np.mean(episode_costs):.1f} | {np.concatenate(estimates).mean():.2f} "
+                f"| {np.concatenate(realized).mean():.2f} | {float(model.cost_budget):.2f} |"
+            )
+    finally:
+        env.close()
+    return "\n".join(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse ``argv`` (default ``sys.argv[1:]``) and print the table."""
+    from sb3_mpac.zoo import ZOO_ALGO_NAMES, algo_class
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument(
+        "--algo", required=True, choices=ZOO_ALGO_NAMES, help="algo of the model (an MPAC class)"
+    )
+    parser.add_argument("--model", required=True, help="its saved zip")
+    parser.add_argument("--env", required=True, help="environment id, e.g. CartpoleSwingup-RWRL")
+    parser.add_argument("--episodes", type=int, default=3, help="episodes per policy (default 3)")
+    parser.add_argument("--seed", type=int, default=1000, help="seed of the first reset (default 1000)")
+    parser.add_argument(
+        "--tail", type=int, default=500, help="steps left out at each episode's end (default 500)"
+    )
+    parser.add_argument("--device", default="cpu", help="PyTorch device (default cpu)")
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+
+    import sb3_mpac  # noqa: F401  (registers the envs)
+    from sb3_mpac.mpac import MPAC
+
+    try:
+        if args.episodes < 1:
+            raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+        if args.tail < 0:
+            raise ValueError(f"--tail must be >= 0 steps, got {args.tail}")
+        model = algo_class(args.algo).load(args.model, device=args.device)
+        if not isinstance(model, MPAC):
+            raise ValueError(f"--algo {args.algo} has no cost critic (expected one of the MPAC classes)")
+        table = check_table(model, args.env, args.episodes, args.seed, args.tail)
+    except (ValueError, FileNotFoundError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(
+        f"{args.algo} {args.model} on {args.env}, {args.episodes} episodes per policy "
+        f"(cost_target_action={getattr(model, 'cost_target_action', 'sampled')!r}):\n"
+    )
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
