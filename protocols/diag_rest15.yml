@@ -19,11 +19,18 @@
 # (CVaR 0.1 over the perturbed next states, the larger of the twins) says "over budget" where no episode is.
 #
 # Second hypothesis, the variant run here: the constraint measured on what the budget bounds, the training
-# episodes' cost (Stooke et al. 2020's PID Lagrangian input). One change:
+# episodes' cost (Stooke et al. 2020's PID Lagrangian input), with a proportional multiplier:
 #
 # - `mpac_ep_constraint`: `constraint_states: episodes` (the mean cost of the last 10 finished training
-#   episodes, on the discounted budget's scale so that the PID gains mean the same), otherwise the v2
-#   table's `mpac`. The risk-averse cost critic still gives the E-step's penalty its direction.
+#   episodes, on the discounted budget's scale) and `lagrangian_pid: [1.0, 0, 0]`, otherwise the v2 table's
+#   `mpac`. The risk-averse cost critic still gives the E-step's penalty its direction.
+#   Why no integral term: the first 17 training episodes cost 400-900 (v2 seeds 57-58, monitor.csv), a
+#   violation of 30-80 on the discounted scale, against at most -10 below the budget; with K_I 1e-4 per
+#   update (500 updates per episode) the integral would gather ~35 in those episodes and need ~70 episodes
+#   at cost 0 to unwind: a multiplier held high by the random start, the trap this screen is about. With
+#   the proportional term alone lambda = (mean episode cost - B) / 10 while the last 10 episodes are over
+#   the budget, 0 otherwise; K_P 1 (not 0.3) because without the integral the steady-state overshoot falls
+#   with the gain (lambda 1 at a mean episode cost of 110).
 #
 #   python scripts/reproduce.py protocols/diag_rest15.yml -o results/cpu_diag_rest15 --n-jobs 1 --methods mpac_ep_constraint --seeds 60
 #   python scripts/reproduce.py protocols/diag_rest15.yml -o results/cpu_diag_rest15 --n-jobs 1 --methods mpac_ep_constraint --seeds 61
@@ -66,7 +73,7 @@ variants:
       e_step: per_component
       component_kl_epsilons: [0.01, 0.01, 0.1]
       cost_e_step: penalty
-      lagrangian_pid: [0.3, 1.0e-4, 0.0]
+      lagrangian_pid: [1.0, 0.0, 0.0]
       weighting: fixed
       fixed_weights: [0.0, 0.0, 1.0]
       constraint_states: episodes
