@@ -482,7 +482,7 @@ def test_pid_lagrangian_follows_the_violation_and_survives_save_load(tmp_path):
 
 def test_the_constraint_on_recent_episodes_is_their_mean_cost_on_the_budgets_scale():
     from sb3_mpac.common.arguments import HyperparameterError
-    from sb3_mpac.common.safety import PID_PREVIOUS, discounted_budget
+    from sb3_mpac.common.safety import PID_INTEGRAL, PID_PREVIOUS, discounted_budget
 
     # Cost 1 at every step of 50-step episodes: each finished episode costs 50
     env = SafePointMassEnv(max_episode_steps=50, hazard_radius=10.0)
@@ -498,6 +498,13 @@ def test_the_constraint_on_recent_episodes_is_their_mean_cost_on_the_budgets_sca
     assert model.recent_episode_cost() == pytest.approx(expected)
     assert float(model.pid_state[PID_PREVIOUS]) == pytest.approx(expected, rel=1e-6)
     assert model.logger.name_to_value["train/cost_estimate"] == pytest.approx(expected, rel=1e-6)
+    # the integral's violation clipped (lagrangian_pid_clip): one discounted budget per update at most
+    clipped = tiny(
+        env, safety="lagrangian", constraint_states="episodes", constraint_episodes=3, cost_limit=20.0,
+        cost_horizon=50, lagrangian_pid=[0.0, 0.01, 0.0], lagrangian_pid_clip=1.0,
+    )
+    clipped.learn(250)
+    assert float(clipped.pid_state[PID_INTEGRAL]) == pytest.approx(0.01 * 1.0 * clipped._n_updates, rel=1e-4)
     # only the last constraint_episodes count
     model.ep_cost_buffer.extend([0.0, 0.0, 30.0])
     assert model.recent_episode_cost() == pytest.approx(discounted_budget(10.0, 50, model.gamma))
@@ -516,6 +523,10 @@ def test_pid_lagrangian_bad_input_is_refused():
         tiny(safety="lagrangian", lagrangian_pid=[0.1, -0.01, 0.0])
     with pytest.raises(HyperparameterError, match="needs safety='lagrangian'"):
         tiny(safety="crpo", lagrangian_pid=[0.1, 0.01, 0.0])
+    with pytest.raises(HyperparameterError, match=r"lagrangian_pid_clip=5.0 clips the PID integral: it"):
+        tiny(safety="lagrangian", lagrangian_pid_clip=5.0)
+    with pytest.raises(HyperparameterError, match="lagrangian_pid_clip"):
+        tiny(safety="lagrangian", lagrangian_pid=[0.1, 0.01, 0.0], lagrangian_pid_clip=-1.0)
 
 
 @pytest.mark.parametrize("cost_e_step", ["mixture", "penalty"])

@@ -107,12 +107,12 @@ def test_reads_no_values_back_to_host():
     assert multiplier_loss(th.empty((), device=meta), th.empty((), device=meta), 10.0).shape == ()
 
 
-def _pid_run(estimates, gains, budget=10.0):
+def _pid_run(estimates, gains, budget=10.0, integral_clip=None):
     from sb3_mpac.common.safety import PID_MULTIPLIER, pid_initial_state, pid_multiplier
 
     state, values = pid_initial_state(), []
     for estimate in estimates:
-        state = pid_multiplier(state, th.tensor(estimate), budget, gains)
+        state = pid_multiplier(state, th.tensor(estimate), budget, gains, integral_clip)
         values.append(float(state[PID_MULTIPLIER]))
     return values
 
@@ -130,6 +130,18 @@ def test_pid_integral_alone_is_a_slow_lagrangian_and_the_proportional_term_lets_
     assert pid[100] == 0.0
     # the proportional term alone follows the violation, never below 0
     assert _pid_run([12.0, 8.0, 10.5], (1.0, 0.0, 0.0)) == pytest.approx([2.0, 0.0, 0.5])
+
+
+def test_pid_integral_clip_winds_up_no_faster_than_it_unwinds():
+    # 10 updates 80 over the budget, then at cost 0 (10 under it): unclipped, the integral needs 80 updates
+    # to come down; clipped to [-10, 10], as many as it went up
+    estimates = [90.0] * 10 + [0.0] * 12
+    plain = _pid_run(estimates, (0.0, 0.1, 0.0))
+    assert plain[9] == pytest.approx(80.0) and plain[21] == pytest.approx(68.0)
+    clipped = _pid_run(estimates, (0.0, 0.1, 0.0), integral_clip=10.0)
+    assert clipped[9] == pytest.approx(10.0) and clipped[19] == pytest.approx(0.0, abs=1e-6)
+    # the proportional term still sees the whole violation
+    assert _pid_run([90.0], (1.0, 0.1, 0.0), integral_clip=10.0) == pytest.approx([80.0 + 1.0])
 
 
 def test_pid_derivative_brakes_a_rising_cost_only_and_not_on_the_first_step():

@@ -130,6 +130,7 @@ def pid_multiplier(
     cost_estimate: th.Tensor | float,
     budget: th.Tensor | float,
     gains: tuple[float, float, float],
+    integral_clip: float | None = None,
 ) -> th.Tensor:
     """
     One step of the PID Lagrangian (Stooke, Achiam and Abbeel 2020, "Responsive Safety in
@@ -145,11 +146,18 @@ def pid_multiplier(
     is gone as soon as the estimate is under the budget; the derivative term (only for rising cost)
     brakes a violation that is growing.
 
+    With ``integral_clip`` c the integral takes the violation clipped to ``[-c, c]`` (anti-windup): a
+    violation many times the budget, as in the first episodes of a task whose random policy pays
+    cost at every step, winds the integral no faster than the policy can unwind it from below the
+    budget (at most ``-budget``), so the start does not hold lambda up long after the cost is gone.
+
     :param state: ``(4,)`` tensor: integral, previous estimate, whether there is one (0 / 1), lambda
         (``pid_initial_state``); not modified
     :param cost_estimate: estimated discounted cost (a non-scalar estimate is averaged)
     :param budget: discounted budget
     :param gains: ``(K_P, K_I, K_D)``, each >= 0
+    :param integral_clip: ``c > 0``: the integral's violation is clipped to ``[-c, c]``; ``None``: not
+        clipped
     :return: the new state; its ``PID_MULTIPLIER`` entry is lambda for the next policy steps
     """
     if not isinstance(budget, th.Tensor):
@@ -157,7 +165,8 @@ def pid_multiplier(
     kp, ki, kd = gains
     estimate = th.as_tensor(cost_estimate, device=state.device).detach().mean().to(state.dtype)
     delta = estimate - budget
-    integral = (state[PID_INTEGRAL] + ki * delta).clamp(min=0.0)
+    clipped = delta if integral_clip is None else delta.clamp(-integral_clip, integral_clip)
+    integral = (state[PID_INTEGRAL] + ki * clipped).clamp(min=0.0)
     rising = (estimate - state[PID_PREVIOUS]).clamp(min=0.0) * state[PID_STARTED]
     multiplier = (kp * delta + integral + kd * rising).clamp(min=0.0)
     return th.stack([integral, estimate, th.ones_like(estimate), multiplier])

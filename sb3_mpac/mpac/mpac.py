@@ -356,6 +356,12 @@ class MPAC(OffPolicyAlgorithm):
         measured episode cost: ``K_P`` passes its batch-to-batch noise into lambda, and ``K_D > 0``
         would answer the noise too (its positive part has a positive mean). ``None``: the plain
         Lagrangian
+    :param lagrangian_pid_clip: With ``lagrangian_pid``, the PID integral takes the violation clipped to
+        ``[-c, c]`` (anti-windup, in the estimate's units: 10 is one discounted budget on the RWRL
+        tasks); ``None``: not clipped. Measured on the cartpole with ``constraint_states="episodes"``:
+        the first 13 training episodes cost 450-930, a violation of up to 83 against at most -10 below
+        the budget, which an integral would take for tens of episodes to unwind (docs/rest_trap.md,
+        screen 16)
     :param normalize_values: Each critic head fits its values divided by the running std of its
         discounted returns (``sb3_mpac.common.value_scale``; the RAMU reference scales its critics so),
         the final layer rescaled so that Q-values do not jump when the scale changes. The paper is
@@ -457,6 +463,7 @@ class MPAC(OffPolicyAlgorithm):
         robust: bool = True,
         lagrangian_lr: float = 1e-3,
         lagrangian_pid: tuple[float, float, float] | list[float] | None = None,
+        lagrangian_pid_clip: float | None = None,
         target_update_interval: int = 1,
         actor_target_update_interval: int | None = None,
         normalize_values: bool = True,
@@ -542,6 +549,7 @@ class MPAC(OffPolicyAlgorithm):
         self.robust = robust
         self.lagrangian_lr = lagrangian_lr
         self.lagrangian_pid = lagrangian_pid
+        self.lagrangian_pid_clip = lagrangian_pid_clip
         self.q_bound_tolerance = q_bound_tolerance
         self.clip_td_targets = clip_td_targets
         self.normalize_values = normalize_values
@@ -639,6 +647,13 @@ class MPAC(OffPolicyAlgorithm):
             if self.safety != "lagrangian":
                 raise HyperparameterError(
                     f"lagrangian_pid={gains!r} needs safety='lagrangian', got safety={self.safety!r}"
+                )
+        if self.lagrangian_pid_clip is not None:
+            require_number("lagrangian_pid_clip", self.lagrangian_pid_clip)
+            if self.lagrangian_pid is None:
+                raise HyperparameterError(
+                    f"lagrangian_pid_clip={self.lagrangian_pid_clip!r} clips the PID integral: it needs "
+                    "lagrangian_pid (K_P, K_I, K_D)"
                 )
         if self.cost_e_step != "mixture" and (self.e_step != "per_component" or self.safety != "lagrangian"):
             raise HyperparameterError(
@@ -1252,7 +1267,9 @@ class MPAC(OffPolicyAlgorithm):
             self.actor.optimizer.step()
             self.dual_optimizer.step()
             if self.safety == "lagrangian" and self._pid_gains is not None:
-                pid = pid_multiplier(self.pid_state, cost_estimate, self.cost_budget, self._pid_gains)
+                pid = pid_multiplier(
+                    self.pid_state, cost_estimate, self.cost_budget, self._pid_gains, self.lagrangian_pid_clip
+                )
                 self.pid_state.copy_(pid)
             elif self.safety == "lagrangian":
                 self.lagrange_optimizer.zero_grad(set_to_none=True)
