@@ -63,7 +63,9 @@ def cost_estimates(model: Any, states: np.ndarray) -> np.ndarray:
 def check_table(model: Any, env_id: str, episodes: int, seed: int, tail: int) -> str:
     """The markdown table described in the module docstring."""
     import gymnasium as gym
+    import torch as th
 
+    th.manual_seed(seed)  # (the sampled actions)
     env = gym.make(env_id)
     rows = [
         "| actions | episode cost | estimate Q_c(s, mean action) | realized discounted cost "
@@ -75,7 +77,9 @@ def check_table(model: Any, env_id: str, episodes: int, seed: int, tail: int) ->
             episode_costs, estimates, realized = [], [], []
             for episode in range(episodes):
                 states, costs = rollout(model, env, seed + episode, deterministic)
-                keep = max(len(costs) - tail, 1)
+                keep = len(costs) - tail
+                if keep < 1:
+                    raise ValueError(f"--tail {tail} leaves no state of a {len(costs)}-step episode")
                 episode_costs.append(costs.sum())
                 estimates.append(cost_estimates(model, states[:keep]))
                 realized.append(discounted_to_go(costs, model.gamma)[:keep])
@@ -124,7 +128,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(
         f"{args.algo} {args.model} on {args.env}, {args.episodes} episodes per policy "
-        f"(cost_target_action={getattr(model, 'cost_target_action', 'sampled')!r}):\n"
+        f"(cost_target_action={model.cost_target_action!r}; the model's own constraint estimate is "
+        f"constraint_states={model.constraint_states!r}):\n"
     )
     print(table)
     return 0

@@ -48,5 +48,14 @@ def test_table_holds_the_estimate_and_the_realized_cost_of_each_policy(tmp_path,
     assert float(rows[0][1]) == pytest.approx(np.mean(costs), abs=0.05)
     assert float(rows[0][2]) == pytest.approx(np.concatenate(estimates).mean(), abs=0.005)
     assert float(rows[0][3]) == pytest.approx(np.concatenate(realized).mean(), abs=0.005)
+    # the estimate is the one the constraint takes with constraint_states="recent"
+    import torch as th
+
+    states = script.rollout(loaded, probe, 5, deterministic=True)[0]
+    with th.no_grad():
+        own = loaded._constraint_estimate(th.empty(0), th.as_tensor(states, dtype=th.float32))
+    assert script.cost_estimates(loaded, states).mean() == pytest.approx(float(own), rel=1e-5)
     assert script.main([*argv, "--episodes", "0"]) == 2
     assert "--episodes must be >= 1, got 0" in capsys.readouterr().err
+    assert script.main([*argv, "--tail", "5000"]) == 2
+    assert "--tail 5000 leaves no state of a" in capsys.readouterr().err

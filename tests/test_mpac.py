@@ -480,7 +480,7 @@ def test_pid_lagrangian_follows_the_violation_and_survives_save_load(tmp_path):
     assert th.equal(loaded.pid_state, model.pid_state) and loaded.lagrangian_pid == [0.5, 0.01, 0.0]
 
 
-def test_the_constraint_on_recent_episodes_is_their_mean_cost_on_the_budgets_scale():
+def test_the_constraint_on_recent_episodes_is_their_mean_cost_on_the_budgets_scale(tmp_path):
     from sb3_mpac.common.arguments import HyperparameterError
     from sb3_mpac.common.safety import PID_INTEGRAL, PID_PREVIOUS, discounted_budget
 
@@ -498,16 +498,26 @@ def test_the_constraint_on_recent_episodes_is_their_mean_cost_on_the_budgets_sca
     assert model.recent_episode_cost() == pytest.approx(expected)
     assert float(model.pid_state[PID_PREVIOUS]) == pytest.approx(expected, rel=1e-6)
     assert model.logger.name_to_value["train/cost_estimate"] == pytest.approx(expected, rel=1e-6)
-    # the integral's violation clipped (lagrangian_pid_clip): one discounted budget per update at most
+    # the integral's violation clipped (lagrangian_pid_clip=1): the integral rises by K_I x 1 per update
+    # (every update sees a finished episode: the first train() comes after the first episode's end)
     clipped = tiny(
         env, safety="lagrangian", constraint_states="episodes", constraint_episodes=3, cost_limit=20.0,
         cost_horizon=50, lagrangian_pid=[0.0, 0.01, 0.0], lagrangian_pid_clip=1.0,
     )
     clipped.learn(250)
     assert float(clipped.pid_state[PID_INTEGRAL]) == pytest.approx(0.01 * 1.0 * clipped._n_updates, rel=1e-4)
-    # only the last constraint_episodes count
+    # only the last constraint_episodes count, and the next train() feeds them to the update
     model.ep_cost_buffer.extend([0.0, 0.0, 30.0])
     assert model.recent_episode_cost() == pytest.approx(discounted_budget(10.0, 50, model.gamma))
+    model.train(1, 32)
+    assert float(model.pid_state[PID_PREVIOUS]) == pytest.approx(discounted_budget(10.0, 50, model.gamma))
+    # the episodes are saved with the model: a loaded model's constraint goes on from them
+    model.save(tmp_path / "episodes.zip")
+    loaded = MPAC.load(tmp_path / "episodes.zip", env=env)
+    assert list(loaded.ep_cost_buffer) == list(model.ep_cost_buffer)
+    loaded.learn(1, reset_num_timesteps=False)  # (learn sets up the logger; its one step ends no episode)
+    loaded.train(1, 32)
+    assert float(loaded.pid_state[PID_PREVIOUS]) == pytest.approx(discounted_budget(10.0, 50, model.gamma))
     with pytest.raises(ValueError, match=r"constraint_episodes=200 is more than the 100 episodes kept"):
         tiny(safety="lagrangian", constraint_states="episodes", constraint_episodes=200)
     with pytest.raises(HyperparameterError, match="constraint_episodes"):

@@ -142,6 +142,8 @@ def test_pid_integral_clip_winds_up_no_faster_than_it_unwinds():
     assert clipped[9] == pytest.approx(10.0) and clipped[19] == pytest.approx(0.0, abs=1e-6)
     # the proportional term still sees the whole violation
     assert _pid_run([90.0], (1.0, 0.1, 0.0), integral_clip=10.0) == pytest.approx([80.0 + 1.0])
+    with pytest.raises(ValueError, match=r"integral_clip must be > 0 \(or None: no clip\), got -1.0"):
+        _pid_run([90.0], (1.0, 0.1, 0.0), integral_clip=-1.0)
 
 
 def test_pid_derivative_brakes_a_rising_cost_only_and_not_on_the_first_step():

@@ -214,11 +214,12 @@ def test_td_policy_draws_the_next_actions():
         MPAC("MlpPolicy", SafePointMassEnv(), **{**TINY, "td_policy": "behaviour"})
 
 
+@pytest.mark.parametrize("shared", [True, False])
 @pytest.mark.parametrize("k", [1, 3])
-def test_cost_target_action_mean_is_the_deterministic_policys_target(k):
+def test_cost_target_action_mean_is_the_deterministic_policys_target(k, shared):
     # cost_target_action="mean": the cost head's target takes the target policy's mean next action
     # (Q_c of the deterministic policy), the reward heads' targets stay those of the sampled actions
-    model = noisy_model(target_action_samples=k)
+    model = noisy_model(target_action_samples=k, shared_target_noise=shared)
     sampled = targets_of(model, seed=4)
     model.cost_target_action = "mean"
     mean = targets_of(model, seed=4)

@@ -146,10 +146,10 @@ def pid_multiplier(
     is gone as soon as the estimate is under the budget; the derivative term (only for rising cost)
     brakes a violation that is growing.
 
-    With ``integral_clip`` c the integral takes the violation clipped to ``[-c, c]`` (anti-windup): a
-    violation many times the budget, as in the first episodes of a task whose random policy pays
-    cost at every step, winds the integral no faster than the policy can unwind it from below the
-    budget (at most ``-budget``), so the start does not hold lambda up long after the cost is gone.
+    With ``integral_clip`` c the integral takes the violation clipped to ``[-c, c]`` (anti-windup): with
+    ``c = budget``, a violation many times the budget, as in the first episodes of a task whose random
+    policy pays cost at every step, winds the integral no faster than a policy at cost 0 unwinds it
+    (its violation is ``-budget``), so the start does not hold lambda up long after the cost is gone.
 
     :param state: ``(4,)`` tensor: integral, previous estimate, whether there is one (0 / 1), lambda
         (``pid_initial_state``); not modified
@@ -162,6 +162,8 @@ def pid_multiplier(
     """
     if not isinstance(budget, th.Tensor):
         _check_real("budget", budget)
+    if integral_clip is not None and not _check_real("integral_clip", integral_clip) > 0:
+        raise ValueError(f"integral_clip must be > 0 (or None: no clip), got {integral_clip!r}")
     kp, ki, kd = gains
     estimate = th.as_tensor(cost_estimate, device=state.device).detach().mean().to(state.dtype)
     delta = estimate - budget

@@ -248,6 +248,7 @@ def save_snapshot(
             _SnapshotPickler(f, protocol=pickle.HIGHEST_PROTOCOL).dump(state)
             f.flush()
             os.fsync(f.fileno())
+        os.replace(tmp, path)
     except BaseException as e:  # nothing half-written is left behind, whatever stopped the write
         tmp.unlink(missing_ok=True)
         if not isinstance(e, Exception):  # (KeyboardInterrupt, SystemExit: not a snapshot error)
@@ -259,7 +260,6 @@ def save_snapshot(
     finally:
         for cb, locals_, globals_ in saved:
             cb.locals, cb.globals = locals_, globals_
-    os.replace(tmp, path)
 
 
 def read_snapshot_header(path: str | Path) -> dict[str, Any]:

@@ -240,12 +240,13 @@ class MPAC(OffPolicyAlgorithm):
         writes Q(s', pi(s')), and as SAC does)
     :param cost_target_action: The next action of the cost head's TD target. ``"sampled"`` (Eq. 29,
         as for the reward heads): ``a' ~ pi(s')``, so ``Q_c`` is the cost-to-go of the exploring
-        policy. ``"mean"``: the target policy's mean action, so ``Q_c`` is the cost-to-go of the
-        deterministic policy, the one evaluated and deployed (``predict(deterministic=True)``), and
-        the constraint (and the cost's share of the E-step) is on that policy: the TD3-style target of
-        a deterministic policy (Fujimoto et al. 2018), for the cost head only; one more target-critic
-        pass on the next states. For tasks where exploration costs much more than the mean action
-        (on the cartpole the two were measured close: ``scripts/cost_estimate_check.py``)
+        policy. ``"mean"``: the mean action of the policy ``td_policy`` names, so ``Q_c`` is the
+        cost-to-go of the deterministic policy, the one evaluated and deployed
+        (``predict(deterministic=True)``), and the constraint (and the cost's share of the E-step) is
+        on that policy: the noiseless target of a deterministic policy (as DDPG's; TD3 adds smoothing
+        noise), for the cost head only; one more target-critic pass on the next states. For tasks where
+        exploration costs much more than the mean action (on the cartpole the two were measured close:
+        ``scripts/cost_estimate_check.py``)
     :param target_action_samples: Next actions K drawn from the target actor per (perturbed) next
         state; the target critic's values are averaged over them before the risk measure, so that
         the risk is over the perturbed models of E_{a' ~ pi}[Q(s', a')] (Eq. 7-8), not over action noise
@@ -596,11 +597,11 @@ class MPAC(OffPolicyAlgorithm):
         require_int("gradient_steps", self.gradient_steps, minimum=0, also=(-1,))
         for name in ("n_critics", "n_perturbations", "n_action_samples", "target_action_samples"):
             require_int(name, getattr(self, name))
-        for name in ("target_update_interval", "influence_iters", "cost_horizon", "constraint_window"):
+        ints = ("target_update_interval", "influence_iters", "cost_horizon", "constraint_window")
+        for name in (*ints, "constraint_episodes"):
             require_int(name, getattr(self, name))
-        require_int("constraint_episodes", self.constraint_episodes)
-        if self.constraint_episodes > self._stats_window_size:
-            raise ValueError(
+        if self.constraint_states == "episodes" and self.constraint_episodes > self._stats_window_size:
+            raise HyperparameterError(
                 f"constraint_episodes={self.constraint_episodes} is more than the {self._stats_window_size} "
                 "episodes kept (stats_window_size): raise stats_window_size or lower constraint_episodes"
             )
@@ -1068,7 +1069,8 @@ class MPAC(OffPolicyAlgorithm):
         """
         Risk-aware TD targets of all heads (Eq. 7, 8, 29), ``(H, B)``: for each of the n perturbed next
         states (the real one when not robust) the target critic's values, twin-reduced and averaged
-        over K target-actor actions (E_{a' ~ pi}[Q(s', a')]), then the head's risk measure over the n.
+        over K target-actor actions (E_{a' ~ pi}[Q(s', a')]; the cost head's at the mean action instead
+        with ``cost_target_action="mean"``), then the head's risk measure over the n.
         """
         batch, k = obs.shape[0], self.target_action_samples
         if self.robust:
@@ -1191,7 +1193,7 @@ class MPAC(OffPolicyAlgorithm):
         costs = list(self.ep_cost_buffer or [])[-self.constraint_episodes :]
         if not costs:
             return float(self.cost_budget)
-        return discounted_budget(float(np.mean(costs)), self.cost_horizon, self.gamma)
+        return float(np.mean(costs)) / self.cost_horizon / (1.0 - self.gamma)
 
     def _constraint_estimate(self, q_cost: th.Tensor, constraint_obs: th.Tensor) -> th.Tensor:
         """
@@ -1592,7 +1594,6 @@ class MPAC(OffPolicyAlgorithm):
             "critic",
             "actor_target",
             "critic_target",
-            "ep_cost_buffer",
             "_episode_cost_estimate",
             "_ep_cost_running",
             "_risk_weights",
