@@ -52,14 +52,15 @@ def job_updates(job: ProtocolJob) -> int:
 
 
 def job_env_steps(job: ProtocolJob) -> int:
-    """Environment steps of a job: training, the Zoo's periodic evaluations, the perturbed grid."""
+    """Environment steps of a job: training, the Zoo's periodic evaluations, the perturbed grid(s)."""
     import gymnasium as gym
 
     episode = job.evaluation["max_episode_steps"] or gym.spec(job.env_id).max_episode_steps or 1000
     full = gym.spec(job.env_id).max_episode_steps or 1000
     t = job.training
     periodic = (job.n_timesteps // t["eval_freq"]) * t["eval_episodes"] * full if t["eval_freq"] > 0 else 0
-    return job.n_timesteps + periodic + job.n_episodes() * episode
+    grids = 2 if job.evaluation.get("best_feasible") else 1  # the final model's, the selected one's
+    return job.n_timesteps + periodic + grids * job.n_episodes() * episode
 
 
 @dataclass

@@ -41,6 +41,8 @@ The format (every key but ``tasks``, ``methods``, ``seeds`` and ``n_timesteps`` 
       parameter: null               # another physical parameter, with range: [low, high]
       range: null
       device: cpu
+      best_feasible: false          # also evaluate each job's best training evaluation within the
+                                    # budget (best_feasible_model.zip) as method "<label>_selected"
     report:                         # rliable report (scripts/report.py's options)
       reference: mpo                # the method every score is normalized to
       reps: 2000                    # bootstrap replications
@@ -105,6 +107,7 @@ EVALUATION_DEFAULTS: dict[str, Any] = {
     "parameter": None,
     "range": None,
     "device": "cpu",
+    "best_feasible": False,
 }
 REPORT_DEFAULTS: dict[str, Any] = {"reference": "mpo", "reps": 2000, "seed": 0}
 #: hyperparameter keys with their own place in a protocol
@@ -123,6 +126,8 @@ JOB_LOG_START = "#### reproduce.py job start"
 #: what ``train.py --resume`` prints first (job logs are split at it: see ``train_log.job_diagnostics``)
 RESUME_LINE = "[snapshot] resuming at step {step} from {path}"
 _LABEL = re.compile(r"[a-z][a-z0-9_]*")
+#: the label of a method's best-feasible rows (``evaluation.best_feasible``): ``<label>_selected``
+SELECTED_SUFFIX = "_selected"
 
 
 class ProtocolError(ValueError):
@@ -235,9 +240,21 @@ class ProtocolJob:
             }
         )
 
+    @property
+    def selected_label(self) -> str:
+        """The method label of the rows of the job's best feasible model (``evaluation.best_feasible``)."""
+        return f"{self.label}{SELECTED_SUFFIX}"
+
+    @property
+    def selected_key(self) -> str:
+        """File-name id of those rows: ``<label>_selected_<env>_seed<S>``."""
+        return f"{self.selected_label}_{self.env_id}_seed{self.seed}"
+
     def settings(self) -> dict[str, Any]:
         """What makes the job's episode rows (compared before finished results are kept)."""
-        evaluation = {k: v for k, v in self.evaluation.items() if k != "device"}
+        # best_feasible: false is left out, as results made before the key existed have it
+        skip = {"device"} | (set() if self.evaluation.get("best_feasible") else {"best_feasible"})
+        evaluation = {k: v for k, v in self.evaluation.items() if k not in skip}
         return _json_normal({"label": self.label, **self.train_settings(), "evaluation": evaluation})
 
     def to_dict(self) -> dict[str, Any]:
@@ -262,28 +279,35 @@ class ProtocolJob:
         argv += ["-n", str(self.n_timesteps), "--eval-freq", str(t["eval_freq"])]
         argv += ["--eval-episodes", str(t["eval_episodes"]), "--save-freq", str(t["save_freq"])]
         argv += ["--verbose", str(t["verbose"]), "--device", str(t["device"])]
+        if t["eval_freq"] > 0:  # the evaluations' constrained selection (best_feasible_model.zip)
+            argv += ["--eval-cost-limit", str(self.evaluation["cost_limit"])]
         if snapshot_freq:
             argv += ["--snapshot-freq", str(snapshot_freq)]
         if self.hyperparams:
             argv += ["-params", *(f"{k}:{python_literal(v)}" for k, v in self.hyperparams.items())]
         return argv
 
-    def eval_argv(self, log_folder: str | Path, out_dir: str | Path) -> list[str]:
+    def eval_argv(self, log_folder: str | Path, out_dir: str | Path, selected: bool = False) -> list[str]:
         """
         The ``scripts/evaluate.py`` command line, without the program.
 
         :param log_folder: the job's Zoo log folder (where its model is)
         :param out_dir: where evaluate writes ``<label>_<env>.csv``
+        :param selected: evaluate the best feasible model (``--load-best-feasible``) as
+            :attr:`selected_label` instead of the final model
         """
         e = self.evaluation
+        label = self.selected_label if selected else self.label
         argv = ["-f", str(log_folder), "--algo", self.algo, "--env", self.env_id, "--seeds", str(self.seed)]
-        argv += ["--label", self.label, "-o", str(out_dir), "--levels", str(e["levels"])]
+        argv += ["--label", label, "-o", str(out_dir), "--levels", str(e["levels"])]
         argv += ["--episodes", str(e["episodes"]), "--cost-limit", str(e["cost_limit"])]
         argv += ["--eval-seed", str(e["eval_seed"]), "--device", str(e["device"])]
         if e["max_episode_steps"] is not None:
             argv += ["--max-episode-steps", str(e["max_episode_steps"])]
         if e["parameter"] is not None:
             argv += ["--parameter", str(e["parameter"]), "--range", *(str(v) for v in e["range"])]
+        if selected:
+            argv += ["--load-best-feasible"]
         return [*argv, "--n-jobs", "1", "--no-progress"]
 
     def grid(self) -> tuple[str, list[float]]:
@@ -648,6 +672,23 @@ def parse_protocol(data: Any, path: str | Path = "<protocol>") -> Protocol:
             f"{report['reference']!r} is not a method of the protocol (the report normalizes every score "
             f"to it); methods: {', '.join(labels)}",
         )
+    if not isinstance(evaluation["best_feasible"], bool):
+        check.add("evaluation.best_feasible", f"must be true or false, got {evaluation['best_feasible']!r}")
+    elif evaluation["best_feasible"]:
+        if training["eval_freq"] == -1:
+            check.add(
+                "evaluation.best_feasible",
+                "needs the evaluations during training that select the model: set training.eval_freq > 0",
+            )
+        taken = sorted(
+            f"{m.label}{SELECTED_SUFFIX}" for m in methods if f"{m.label}{SELECTED_SUFFIX}" in labels
+        )
+        if taken:
+            check.add(
+                "evaluation.best_feasible",
+                f"the best feasible rows of a method are labelled <label>{SELECTED_SUFFIX}, which "
+                f"{', '.join(taken)} already is: rename that method",
+            )
     for key, low in (("reps", 1), ("seed", 0)):
         if not _is_int(report[key]) or report[key] < low:
             check.add(f"report.{key}", f"must be an integer >= {low}, got {report[key]!r}")

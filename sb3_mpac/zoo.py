@@ -152,7 +152,8 @@ def experiment_manager_class() -> type:
 
     - the Monitors of the sb3_mpac envs get ``info_keywords`` for the episode cost and violation
       counts (appended to those of a ``monitor_kwargs`` hyperparameter), so ``monitor.csv`` has them;
-    - the evaluation callback is :class:`~sb3_mpac.evaluation.callbacks.CostEvalCallback`.
+    - the evaluation callback is :class:`~sb3_mpac.evaluation.callbacks.CostEvalCallback`, with the
+      manager's ``eval_cost_limit`` (so the run folder also gets ``best_feasible_model.zip``).
 
     :return: the subclass
     """
@@ -172,6 +173,8 @@ def experiment_manager_class() -> type:
         interrupted: bool = False
         #: env steps between exact snapshots of the run (``train.py --snapshot-freq``; 0: none)
         snapshot_freq: int = 0
+        #: the evaluations' budget B for ``best_feasible_model.zip`` (``train.py --eval-cost-limit``)
+        eval_cost_limit: float | None = None
 
         @property
         def snapshot_path(self) -> Path:
@@ -253,7 +256,9 @@ def experiment_manager_class() -> type:
         def create_callbacks(self) -> None:
             # the Zoo builds its EvalCallback by name in create_callbacks: swap the name for the call
             saved = rl_zoo3.exp_manager.EvalCallback
-            rl_zoo3.exp_manager.EvalCallback = CostEvalCallback
+            rl_zoo3.exp_manager.EvalCallback = functools.partial(
+                CostEvalCallback, cost_limit=self.eval_cost_limit
+            )
             try:
                 super().create_callbacks()
             finally:
@@ -302,11 +307,15 @@ def interrupted_message(manager: Any, model: BaseAlgorithm) -> str:
 
 
 @contextmanager
-def cost_experiment_manager(snapshot_freq: int = 0) -> Iterator[list[Any]]:
+def cost_experiment_manager(
+    snapshot_freq: int = 0, eval_cost_limit: float | None = None
+) -> Iterator[list[Any]]:
     """
     While open, ``rl_zoo3.train`` builds :func:`experiment_manager_class`'s managers instead of its own.
 
     :param snapshot_freq: env steps between exact snapshots of each run (0: none)
+    :param eval_cost_limit: the budget B of the evaluations' constrained selection
+        (``best_feasible_model.zip``; None: none)
     :return: (yields) the list of the managers built meanwhile (their ``save_path`` is the run folder)
     """
     import rl_zoo3.train
@@ -318,6 +327,7 @@ def cost_experiment_manager(snapshot_freq: int = 0) -> Iterator[list[Any]]:
         def __init__(self, *args: Any, **kwargs: Any) -> None:
             super().__init__(*args, **kwargs)
             self.snapshot_freq = snapshot_freq
+            self.eval_cost_limit = eval_cost_limit
             created.append(self)
 
     saved = rl_zoo3.train.ExperimentManager
@@ -364,18 +374,25 @@ def model_file_name(
     load_best: bool = False,
     load_checkpoint: int | None = None,
     load_last_checkpoint: bool = False,
+    load_best_feasible: bool = False,
 ) -> str:
     """
     The file of a run folder that ``rl_zoo3.enjoy`` loads (a glob pattern for the last checkpoint).
 
     :param env_id: the env id
     :param load_best: ``--load-best``: ``best_model.zip``
+    :param load_best_feasible: ``--load-best-feasible`` (``scripts/evaluate.py``):
+        ``best_feasible_model.zip``, the best evaluation within the budget
     :param load_checkpoint: ``--load-checkpoint N``: ``rl_model_N_steps.zip``
     :param load_last_checkpoint: ``--load-last-checkpoint``: any ``rl_model_*_steps.zip``
     :return: the file name or pattern (default ``<env_id>.zip``)
     """
     if load_best:
         return "best_model.zip"
+    if load_best_feasible:
+        from sb3_mpac.evaluation.callbacks import BEST_FEASIBLE_MODEL
+
+        return BEST_FEASIBLE_MODEL
     if load_checkpoint is not None:
         return f"rl_model_{load_checkpoint}_steps.zip"
     if load_last_checkpoint:

@@ -78,8 +78,15 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--range", nargs=2, type=float, default=None, metavar=("LOW", "HIGH"), help="its range"
     )
-    parser.add_argument(
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument(
         "--load-best", action="store_true", help="evaluate best_model.zip instead of the final model"
+    )
+    which.add_argument(
+        "--load-best-feasible",
+        action="store_true",
+        help="evaluate best_feasible_model.zip (the best training evaluation within the budget; "
+        "train.py --eval-cost-limit) instead of the final model",
     )
     parser.add_argument("--device", default="cpu", help="torch device of the policies (default: cpu)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -110,7 +117,15 @@ def main(argv: list[str] | None = None) -> int:
             run
             for algo in args.algo
             for env_id in args.env
-            for run in find_trained_runs(args.folder, algo, env_id, args.seeds, args.load_best, args.label)
+            for run in find_trained_runs(
+                args.folder,
+                algo,
+                env_id,
+                args.seeds,
+                args.load_best,
+                args.label,
+                load_best_feasible=args.load_best_feasible,
+            )
         ]
         print(
             f"Evaluating {len(runs)} trained runs: "

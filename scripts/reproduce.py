@@ -231,15 +231,21 @@ class JobFiles:
     staging: Path
     train_dir: Path
     log: Path
+    #: the rows of the best feasible model (``evaluation.best_feasible``; ``None`` without it)
+    selected_csv: Path | None = None
+    selected_settings: Path | None = None
 
     @classmethod
     def of(cls, job: ProtocolJob, out: Path, logs: Path) -> JobFiles:
+        selected = bool(job.evaluation.get("best_feasible"))
         return cls(
             csv=out / EPISODES / f"{job.key}.csv",
             settings=out / EPISODES / f"{job.key}.settings.json",
             staging=out / STAGING / job.key,
             train_dir=logs / job.key,
             log=job.log_path(logs),
+            selected_csv=out / EPISODES / f"{job.selected_key}.csv" if selected else None,
+            selected_settings=out / EPISODES / f"{job.selected_key}.settings.json" if selected else None,
         )
 
 
@@ -260,6 +266,8 @@ def job_status(job: ProtocolJob, files: JobFiles) -> tuple[str, str | None]:
     """
     if not files.csv.is_file():
         return "todo", None
+    if files.selected_csv is not None and not files.selected_csv.is_file():
+        return "todo", None  # evaluated again (the trained model is kept), both CSVs rewritten
     try:
         recorded = json.loads(files.settings.read_text())
         saved = recorded["job"]
@@ -361,8 +369,12 @@ def _trained_model(job: ProtocolJob, files: JobFiles) -> str | None:
     return runs[0].model_path if len(runs) == 1 else None
 
 
-def _check_rows(job: ProtocolJob, path: Path) -> int:
-    """Make sure the staged CSV holds each (value, episode) of the grid once; return the row count."""
+def _check_rows(job: ProtocolJob, path: Path, label: str | None = None) -> int:
+    """
+    Make sure the staged CSV holds each (value, episode) of the grid once; return the row count.
+
+    :param label: the rows' method label (default: the job's)
+    """
     from sb3_mpac.evaluation.perturbed import canonical_value
 
     param, values = job.grid()
@@ -370,7 +382,8 @@ def _check_rows(job: ProtocolJob, path: Path) -> int:
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
     keys = [(r["parameter"], canonical_value(float(r["value"])), int(r["episode"])) for r in rows]
-    wrong = [r for r in rows if (r["algo"], r["env"], int(r["seed"])) != (job.label, job.env_id, job.seed)]
+    own = (label or job.label, job.env_id, job.seed)
+    wrong = [r for r in rows if (r["algo"], r["env"], int(r["seed"])) != own]
     if len(keys) != len(set(keys)) or set(keys) != expected or wrong:
         raise RuntimeError(
             f"{path}: {len(rows)} rows, {len(set(keys))} distinct episodes, {len(wrong)} of another job; "
@@ -465,6 +478,9 @@ def run_job_here(spec: dict[str, Any]) -> int:
 
     staged = csv_path(files.staging, job.label, job.env_id)
     n_rows = _check_rows(job, staged)
+    selected = _evaluate_selected(job, files, seconds) if files.selected_csv is not None else None
+    if isinstance(selected, int):
+        return selected
     settings = {
         **(read_settings(staged) or {}),  # cost_limit, eval_seed, max_episode_steps: what report.py checks
         "job": job.settings(),
@@ -482,6 +498,16 @@ def run_job_here(spec: dict[str, Any]) -> int:
         # at the start of training (absent for a model trained before this was recorded)
         "train_versions": _read_json(files.train_dir / TRAINED_MARKER).get("versions"),
     }
+    if selected is not None:  # its rows first: the job is finished only once both are in place
+        selected_staged, selected_settings = selected
+        assert files.selected_csv is not None and files.selected_settings is not None
+        commands = {**settings["commands"], **selected_settings["commands"]}
+        selected_settings = {**settings, "commands": commands, "selected": selected_settings["selected"]}
+        _write_atomic(files.selected_settings, json.dumps(selected_settings, indent=1) + "\n")
+        with open(selected_staged, "rb+") as f:
+            os.fsync(f.fileno())
+        os.replace(selected_staged, files.selected_csv)
+        settings["selected"] = selected_settings["selected"]
     _write_atomic(files.settings, json.dumps(settings, indent=1) + "\n")
     with open(staged, "rb+") as f:
         os.fsync(f.fileno())
@@ -489,6 +515,37 @@ def run_job_here(spec: dict[str, Any]) -> int:
     shutil.rmtree(files.staging, ignore_errors=True)
     print(job.finished_line(n_rows, files.csv), flush=True)
     return 0
+
+
+def _evaluate_selected(
+    job: ProtocolJob, files: JobFiles, seconds: dict[str, float]
+) -> tuple[Path, dict[str, Any]] | int:
+    """
+    Evaluate the job's best feasible model (``evaluation.best_feasible``) on the grid, as
+    ``<label>_selected``, into the staging folder.
+
+    :return: ``(staged CSV, what its settings file adds: the command and which evaluation was
+        selected)``, or evaluate.py's exit code when it failed
+    """
+    from sb3_mpac.evaluation.callbacks import best_feasible_evaluation
+    from sb3_mpac.evaluation.perturbed import csv_path
+
+    staging = files.staging / "selected"
+    argv = job.eval_argv(files.train_dir, staging, selected=True)
+    start = time.time()
+    rc = load_script(SCRIPTS / "evaluate.py").main(argv)
+    if rc:
+        return rc
+    seconds["evaluate_selected"] = time.time() - start
+    staged = csv_path(staging, job.selected_label, job.env_id)
+    _check_rows(job, staged, job.selected_label)
+    npz = sorted(files.train_dir.glob(f"{job.algo}/{job.env_id}_*/evaluations.npz"))
+    chosen = best_feasible_evaluation(npz[-1], job.evaluation["cost_limit"]) if npz else None
+    extra = {
+        "commands": {"evaluate": shlex.join(["python", "scripts/evaluate.py", *argv])},
+        "selected": chosen,
+    }
+    return staged, extra
 
 
 def _snapshot_to_resume(job: ProtocolJob, files: JobFiles) -> tuple[Path | None, str | None]:
@@ -576,6 +633,9 @@ def process_job(
         f"$ {shlex.join(['python', 'scripts/train.py', *train_argv])}",
         f"$ {shlex.join(['python', 'scripts/evaluate.py', *job.eval_argv(files.train_dir, files.staging)])}",
     )
+    if files.selected_csv is not None:
+        selected = job.eval_argv(files.train_dir, files.staging / "selected", selected=True)
+        header = (*header, f"$ {shlex.join(['python', 'scripts/evaluate.py', *selected])}")
     return ProcessJob(
         name=job.name,
         argv=(str(SCRIPTS / "reproduce.py"), "--run-job", json.dumps(spec)),
@@ -639,6 +699,9 @@ def dry_run(
     print(f"  $ {shlex.join(['python', 'scripts/train.py', *first.train_argv(files.train_dir)])}")
     evaluate = ["python", "scripts/evaluate.py", *first.eval_argv(files.train_dir, files.staging)]
     print(f"  $ {shlex.join(evaluate)}")
+    if files.selected_csv is not None:
+        selected = first.eval_argv(files.train_dir, files.staging / "selected", selected=True)
+        print(f"  $ {shlex.join(['python', 'scripts/evaluate.py', *selected])}")
 
     speeds: dict[tuple[str, str], Speed] = {}
     groups = {(j.label, j.env_id): j for j in jobs}
@@ -773,6 +836,7 @@ def main(argv: list[str] | None = None) -> int:
         if why:
             problems.append(why)
     known = {f.csv.name for f in files.values()}
+    known |= {f.selected_csv.name for f in files.values() if f.selected_csv is not None}
     foreign = sorted(p.name for p in (out / EPISODES).glob("*.csv") if p.name not in known)
     if foreign:
         problems.append(

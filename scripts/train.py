@@ -30,6 +30,12 @@ Quick tries on the toy tasks (entries in every ``zoo_hyperparams`` file; seconds
     python scripts/train.py --algo mpac --env SafePointMass-v0
     python scripts/train.py --algo mpo --env PointMass-v0
 
+Constrained selection: the evaluations also keep ``best_feasible_model.zip``, the model of the
+evaluation with the highest mean return among those whose mean episode cost is within
+``--eval-cost-limit B`` (default 100, the RWRL budget; while none is, the one with the lowest cost),
+beside the Zoo's ``best_model.zip`` (highest return at any cost); ``scripts/evaluate.py
+--load-best-feasible`` evaluates it.
+
 Exact resumption: ``--snapshot-freq N`` writes ``<run folder>/snapshot.pkl`` every N env steps
 (everything the rest of the run depends on, random states included; removed when the run
 finishes), and ``python scripts/train.py --resume <run folder>/snapshot.pkl`` finishes a run killed
@@ -187,6 +193,24 @@ def snapshot_freq(value: str | None) -> int:
     return freq
 
 
+def eval_cost_limit(value: str | None) -> float:
+    """``--eval-cost-limit``'s value: the budget B of the constrained selection (default 100)."""
+    from sb3_mpac.evaluation.callbacks import check_cost_limit
+    from sb3_mpac.evaluation.perturbed import DEFAULT_COST_LIMIT
+
+    if value is None:
+        return DEFAULT_COST_LIMIT
+    try:
+        limit = check_cost_limit(float(value))
+    except ValueError:
+        limit = None
+    if limit is None:
+        raise ValueError(
+            f"--eval-cost-limit {value!r}: expected a finite number >= 0 (the budget B of an episode)"
+        )
+    return limit
+
+
 def resume(path: str) -> int:
     """Finish the run whose snapshot is ``path`` (``--resume``) and save it as the Zoo would have."""
     import sb3_mpac  # noqa: F401  (registers the envs)
@@ -223,12 +247,13 @@ def main(argv: list[str] | None = None) -> int:
                 )
             return resume(resume_path)
         freq = snapshot_freq(pop_flag(argv, "--snapshot-freq"))
+        budget = eval_cost_limit(pop_flag(argv, "--eval-cost-limit"))
         new_argv = zoo_argv(argv)
         check_dict_values(new_argv)
     except (ValueError, SnapshotError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    with cost_experiment_manager(snapshot_freq=freq) as managers:
+    with cost_experiment_manager(snapshot_freq=freq, eval_cost_limit=budget) as managers:
         try:
             return run_zoo(rl_zoo3.train.train, new_argv, "train.py")
         except BaseException as e:

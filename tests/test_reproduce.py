@@ -730,3 +730,61 @@ def test_a_snapshot_resumes_only_with_the_settings_zoo_entry_and_versions_it_sta
         z.writestr("data", json.dumps({"num_timesteps": 150}))
     assert reproduce._saved_steps(str(tmp_path / "m.zip")) == 150
     assert reproduce._saved_steps(str(tmp_path / "none.zip")) is None
+
+
+def test_best_feasible_adds_the_selected_model_rows_beside_the_final_ones(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    reproduce = load_script("reproduce")
+    training = {**TINY["training"], "eval_freq": 100, "eval_episodes": 1}
+    evaluation = {**TINY["evaluation"], "best_feasible": True}
+    protocol = write_protocol(tmp_path / "tiny.yml", variants={}, training=training, evaluation=evaluation)
+    argv = [str(protocol), "-o", "res", "-f", "logs", "--n-jobs", "1"]
+    assert reproduce.main(argv) == 0
+    out = capsys.readouterr().out
+    episodes = tmp_path / "res" / "episodes"
+    key, selected = KEYS[0], f"mpo_selected_{ENV}_seed0"
+    assert sorted(p.name for p in episodes.iterdir()) == sorted(
+        f"{k}{ext}" for k in (key, selected) for ext in (".csv", ".settings.json")
+    )
+    rows = read_rows(episodes / f"{selected}.csv")
+    assert sorted(float(r["value"]) for r in rows) == [0.75, 1.0, 1.25] and {r["algo"] for r in rows} == {
+        "mpo_selected"
+    }
+    settings = json.loads((episodes / f"{selected}.settings.json").read_text())
+    assert settings["commands"]["evaluate"].endswith("--load-best-feasible --n-jobs 1 --no-progress")
+    assert "--label mpo_selected" in settings["commands"]["evaluate"]
+    assert "--eval-cost-limit 100.0" in settings["commands"]["train"]
+    chosen = settings["selected"]
+    assert (
+        chosen["timestep"] in (100, 200)
+        and chosen == json.loads((episodes / f"{key}.settings.json").read_text())["selected"]
+    )
+    run = tmp_path / "logs" / key / "mpo" / f"{ENV}_1"
+    assert (run / "best_feasible_model.zip").is_file()
+    assert "mpo_selected" in (tmp_path / "res" / "report" / "table1.csv").read_text()
+    # the selected rows are part of the job: without them it is evaluated again, the model kept
+    (episodes / f"{selected}.csv").unlink()
+    assert reproduce.main(argv) == 0
+    out = capsys.readouterr().out
+    assert "1 jobs, 0 finished, 1 to run" in out
+    log = load_protocol(protocol).jobs()[0].log_path(tmp_path / "logs").read_text()
+    assert "keeping the model of an earlier run" in log
+    assert (episodes / f"{selected}.csv").is_file()
+    # results made before the option was set are not refused for it being off
+    evaluation_off = {**TINY["evaluation"]}
+    write_protocol(tmp_path / "off.yml", variants={}, training=training, evaluation=evaluation_off)
+    job = load_protocol(tmp_path / "off.yml").jobs()[0]
+    assert "best_feasible" not in job.settings()["evaluation"]
+
+
+def test_best_feasible_needs_training_evaluations_and_a_free_label(tmp_path):
+    message = problems({**TINY, "evaluation": {"best_feasible": True}}, tmp_path)
+    assert "evaluation.best_feasible: needs the evaluations during training" in message
+    variants = {"mpo_selected": {"algo": "mpo"}}
+    training = {**TINY["training"], "eval_freq": 100}
+    message = problems(
+        {**TINY, "variants": variants, "training": training, "evaluation": {"best_feasible": True}}, tmp_path
+    )
+    assert "labelled <label>_selected, which mpo_selected already is" in message
+    message = problems({**TINY, "training": training, "evaluation": {"best_feasible": "yes"}}, tmp_path)
+    assert "evaluation.best_feasible: must be true or false, got 'yes'" in message

@@ -192,8 +192,10 @@ def test_cost_in_monitor_csv_evaluations_and_enjoy(tmp_path, capsys):
     assert evaluations["results"].shape == (2, 2)
     # eval/mean_cost is in the logger's table of each evaluation, with eval/mean_reward
     tables = [t for t in re.findall(r"-{10,}\n(.*?)\n-{10,}", out, re.S) if "mean_reward" in t]
-    assert len(tables) == 2 and all("mean_cost           | 100" in t for t in tables), out
+    assert len(tables) == 2 and all(re.search(r"mean_cost +\| 100", t) for t in tables), out
     assert out.count("Episode cost: 100.00 +/- 0.00") == 2
+    # the constrained selection (default budget 100): both evaluations are at it, the higher return kept
+    assert (run / "best_feasible_model.zip").is_file() and out.count("New best feasible:") in (1, 2)
 
     argv = ["--algo", "crpo", "--env", "SafePointMass-v0", "-f", str(tmp_path), "-n", "250", *env_kwargs]
     assert load_script("enjoy").main(argv) == 0  # no --no-render: the default works headless
@@ -282,3 +284,13 @@ def test_pop_flag_takes_either_spelling_and_says_when_a_value_is_missing():
     assert train.pop_flag(argv, "--resume") is None and argv == ["--algo", "mpo"]
     with pytest.raises(ValueError, match="--snapshot-freq needs a value"):
         train.pop_flag(["--algo", "mpo", "--snapshot-freq"], "--snapshot-freq")
+
+
+def test_eval_cost_limit_is_a_budget(tmp_path, capsys):
+    train = load_script("train")
+    assert train.eval_cost_limit(None) == 100.0 and train.eval_cost_limit("25") == 25.0
+    for bad in ("-3", "nan", "ten"):
+        argv = ["--algo", "mpo", "--env", "PointMass-v0", "-f", str(tmp_path), "--eval-cost-limit", bad]
+        assert train.main(argv) == 2
+        assert f"--eval-cost-limit {bad!r}: expected a finite number >= 0" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())  # refused before the Zoo made a run folder

@@ -184,6 +184,7 @@ def find_trained_runs(
     load_best: bool = False,
     label: str | None = None,
     verbose: bool = True,
+    load_best_feasible: bool = False,
 ) -> list[TrainedRun]:
     """
     Every trained seed of ``algo`` on ``env_id`` in an RL Zoo log folder.
@@ -199,8 +200,15 @@ def find_trained_runs(
     :param load_best: load ``best_model.zip`` (the Zoo's EvalCallback) instead of the final model
     :param label: the method's name in the CSV (default ``algo``)
     :param verbose: print what is skipped
+    :param load_best_feasible: load ``best_feasible_model.zip`` (the best evaluation within the budget,
+        :class:`~sb3_mpac.evaluation.callbacks.CostEvalCallback` with a ``cost_limit``)
     :return: runs sorted by seed
     """
+    if load_best and load_best_feasible:
+        raise ValueError("load_best and load_best_feasible: choose one model file")
+    from sb3_mpac.zoo import model_file_name
+
+    model_name = model_file_name(env_id, load_best=load_best, load_best_feasible=load_best_feasible)
     algo_dir = Path(log_folder) / algo
     if not algo_dir.is_dir():
         present = (
@@ -215,7 +223,7 @@ def find_trained_runs(
     found: dict[int, tuple[tuple[float, str], TrainedRun]] = {}
     folders = sorted(p for p in algo_dir.iterdir() if p.is_dir() and _is_run_folder(p.name, env_id))
     for run_dir in folders:
-        model_path = run_dir / ("best_model.zip" if load_best else f"{env_id}.zip")
+        model_path = run_dir / model_name
         args_path = run_dir / env_id / "args.yml"
         if not model_path.is_file() or not args_path.is_file():
             if verbose:
@@ -248,10 +256,9 @@ def find_trained_runs(
     if not found:
         listed = [p.name for p in folders] or sorted(p.name for p in algo_dir.iterdir())
         what = f"with seeds {list(seeds)} " if seeds is not None else ""
-        zip_name = "best_model.zip" if load_best else f"{env_id}.zip"
         raise ValueError(
             f"No trained model {what}for {algo} on {env_id} under {algo_dir} "
-            f"(looked for {env_id}_<n>/{zip_name}); found: {listed or 'nothing'}"
+            f"(looked for {env_id}_<n>/{model_name}); found: {listed or 'nothing'}"
         )
     return [found[s][1] for s in sorted(found)]
 
