@@ -247,9 +247,17 @@ def main(argv: list[str] | None = None) -> int:
                 )
             return resume(resume_path)
         freq = snapshot_freq(pop_flag(argv, "--snapshot-freq"))
-        budget = eval_cost_limit(pop_flag(argv, "--eval-cost-limit"))
+        given = pop_flag(argv, "--eval-cost-limit")
+        budget = eval_cost_limit(given)
         new_argv = zoo_argv(argv)
         check_dict_values(new_argv)
+        eval_freq = flag_value(new_argv, ("--eval-freq",)) or ""
+        if given is not None and eval_freq.lstrip("-").isdigit() and int(eval_freq) <= 0:
+            print(
+                f"warning: --eval-cost-limit {given} selects among the evaluations during training, "
+                f"and --eval-freq {eval_freq} makes none: no best_feasible_model.zip",
+                file=sys.stderr,
+            )
     except (ValueError, SnapshotError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

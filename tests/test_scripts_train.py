@@ -294,3 +294,10 @@ def test_eval_cost_limit_is_a_budget(tmp_path, capsys):
         assert train.main(argv) == 2
         assert f"--eval-cost-limit {bad!r}: expected a finite number >= 0" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())  # refused before the Zoo made a run folder
+
+
+def test_eval_cost_limit_without_evaluations_says_it_selects_nothing(tmp_path, capsys):
+    argv = ["--eval-freq", "-1", "--eval-cost-limit", "50"]
+    train_toy(tmp_path, "mpo", "PointMass-v0", argv, n_timesteps=100)
+    assert "--eval-freq -1 makes none: no best_feasible_model.zip" in capsys.readouterr().err
+    assert not list(tmp_path.rglob("best_feasible_model.zip"))
