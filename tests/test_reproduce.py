@@ -788,3 +788,13 @@ def test_best_feasible_needs_training_evaluations_and_a_free_label(tmp_path):
     assert "labelled <label>_selected, which mpo_selected already is" in message
     message = problems({**TINY, "training": training, "evaluation": {"best_feasible": "yes"}}, tmp_path)
     assert "evaluation.best_feasible: must be true or false, got 'yes'" in message
+
+
+def test_every_committed_protocol_loads():
+    paths = sorted((ROOT / "protocols").glob("*.yml"))
+    assert len(paths) > 5
+    for path in paths:
+        protocol = load_protocol(path)  # raises ProtocolError naming the problems
+        assert protocol.jobs(), path
+    v3 = load_protocol(ROOT / "protocols" / "cpu_cartpole_v3.yml")
+    assert v3.evaluation["best_feasible"] and {j.seed for j in v3.jobs()} == {65, 66, 67, 68, 69}
