@@ -55,9 +55,7 @@ def cost_estimates(model: Any, states: np.ndarray) -> np.ndarray:
 
     with th.no_grad():
         obs = model.policy.obs_features(th.as_tensor(states, dtype=th.float32, device=model.device))
-        mean = model._critic_actions(model.actor(obs)[0])
-        critic = model.critic if model.e_step_critic == "online" else model.critic_target
-        return model._twin_reduce(critic.heads(obs, mean))[-1].cpu().numpy()
+        return model.mean_action_cost(obs).cpu().numpy()
 
 
 def check_table(model: Any, env_id: str, episodes: int, seed: int, tail: int) -> str:

@@ -1205,10 +1205,19 @@ class MPAC(OffPolicyAlgorithm):
             return self._episode_cost_estimate.clone()
         if constraint_obs.shape[0] == 0:
             return q_cost.mean()
-        states = self.policy.obs_features(constraint_obs)
+        return self.mean_action_cost(self.policy.obs_features(constraint_obs)).mean()
+
+    def mean_action_cost(self, states: th.Tensor) -> th.Tensor:
+        """
+        ``Q_c(s, pi(s))`` at each state (the policy's mean action; the twins reduced as the policy step
+        reduces them, the critic it scores with): what ``constraint_states="recent"`` averages.
+
+        :param states: observation features ``(B, obs_dim)`` (``policy.obs_features``)
+        :return: ``(B,)``
+        """
         mean = self._critic_actions(self.actor(states)[0])
         critic = self.critic if self.e_step_critic == "online" else self.critic_target
-        return self._twin_reduce(critic.heads(states, mean))[-1].mean()
+        return self._twin_reduce(critic.heads(states, mean))[-1]
 
     def _policy_step(
         self, obs: th.Tensor, phi: th.Tensor, e_step_noise: th.Tensor, constraint_obs: th.Tensor
