@@ -72,6 +72,7 @@ from typing import Any
 
 import yaml
 
+from sb3_mpac.evaluation.callbacks import SELECTED_SUFFIX
 from sb3_mpac.zoo import ZOO_ALGO_NAMES, hyperparams_file
 
 TOP_KEYS: tuple[str, ...] = (
@@ -126,8 +127,6 @@ JOB_LOG_START = "#### reproduce.py job start"
 #: what ``train.py --resume`` prints first (job logs are split at it: see ``train_log.job_diagnostics``)
 RESUME_LINE = "[snapshot] resuming at step {step} from {path}"
 _LABEL = re.compile(r"[a-z][a-z0-9_]*")
-#: the label of a method's best-feasible rows (``evaluation.best_feasible``): ``<label>_selected``
-SELECTED_SUFFIX = "_selected"
 
 
 class ProtocolError(ValueError):

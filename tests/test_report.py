@@ -338,3 +338,20 @@ def test_figure_3_pairs_dynamic_with_fixed_weights_by_label():
     assert fixed_weight_pairs(v2) == [("mpac_influence", "mpac")]
     assert fixed_weight_pairs(["mpac", "vdsafe"]) == [("mpac", "vdsafe")]  # the paper's pairing
     assert fixed_weight_pairs(["mpac_influence", "mpo"]) == []
+
+
+def test_selected_rows_are_named_and_ordered_beside_their_method():
+    from sb3_mpac.evaluation.report import display_name, order_methods
+
+    assert display_name("crpo_selected") == "CRPO (selected)"
+    assert display_name("mpac_fixed_selected") == "MPAC (fixed weights) (selected)"
+    labels = ["mpac_selected", "crpo", "mpac", "crpo_selected", "zz", "mpo", "lonely_selected"]
+    assert order_methods(labels) == [
+        "mpo",
+        "crpo",
+        "crpo_selected",
+        "mpac",
+        "mpac_selected",
+        "lonely_selected",
+        "zz",
+    ]

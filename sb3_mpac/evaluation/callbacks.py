@@ -25,6 +25,8 @@ from stable_baselines3.common.callbacks import EvalCallback
 
 #: the file :class:`CostEvalCallback` saves the best evaluation within the budget to
 BEST_FEASIBLE_MODEL = "best_feasible_model.zip"
+#: the method label of that model's rows in a protocol's results (``evaluation.best_feasible``)
+SELECTED_SUFFIX = "_selected"
 
 
 def selection_key(mean_return: float, mean_cost: float, cost_limit: float) -> tuple[int, float]:

@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from sb3_mpac.evaluation.callbacks import SELECTED_SUFFIX
 from sb3_mpac.evaluation.perturbed import (
     BASE_COLUMNS,
     DEFAULT_COST_LIMIT,
@@ -95,15 +96,22 @@ CSV_FLOAT_FORMAT = "%.6g"
 
 
 def display_name(label: str) -> str:
-    """The paper's name of a method label (the label itself when unknown)."""
+    """The paper's name of a method label (the label itself when unknown); ``<label>_selected`` is
+    ``<name> (selected)``."""
+    if label.endswith(SELECTED_SUFFIX) and label not in DISPLAY_NAMES:
+        return f"{display_name(label[: -len(SELECTED_SUFFIX)])} (selected)"
     return DISPLAY_NAMES.get(label, label)
 
 
 def order_methods(labels: Sequence[str]) -> list[str]:
-    """Method labels in the paper's Table 1 order, unknown ones after, sorted."""
+    """Method labels in the paper's Table 1 order, unknown ones after, sorted; each ``<label>_selected``
+    right after its ``<label>``."""
     labels = list(dict.fromkeys(labels))
-    known = [m for m in METHOD_ORDER if m in labels]
-    return known + sorted(m for m in labels if m not in METHOD_ORDER)
+    selected = {m for m in labels if m.endswith(SELECTED_SUFFIX) and m[: -len(SELECTED_SUFFIX)] in labels}
+    base = [m for m in labels if m not in selected]
+    known = [m for m in METHOD_ORDER if m in base]
+    ordered = known + sorted(m for m in base if m not in METHOD_ORDER)
+    return [n for m in ordered for n in (m, f"{m}{SELECTED_SUFFIX}") if n == m or n in selected]
 
 
 def _rliable():
