@@ -15,12 +15,23 @@ at the end biases the realized sum by at most ``gamma^tail``). Printed: one mark
 its episode cost, the mean estimate and the mean realized discounted cost over those states, and the
 discounted budget. The estimate matches the policy whose cost the critic learned: the sampled one's
 with ``cost_target_action="sampled"``, the mean one's with ``"mean"``.
+
+With ``--parameter NAME --values V1,V2,...`` the same rows are printed for each perturbed model (the
+evaluation grid's env, ``perturbed.make_eval_env``), beside the estimate at the episodes' first state and
+the discounted cost that followed it: the observation does not show the perturbation, so the critic's
+estimate is one number per state for every model, and these rows say which models' cost it covers (for a
+robust cost critic, how far its uncertainty set reaches)::
+
+    python scripts/cost_estimate_check.py --algo mpac --env CartpoleSwingup-RWRL \
+        --model logs/mpac/CartpoleSwingup-RWRL_1/CartpoleSwingup-RWRL.zip \
+        --parameter pole_length --values 0.75,0.875,1.0,1.125,1.25
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -58,37 +69,65 @@ def cost_estimates(model: Any, states: np.ndarray) -> np.ndarray:
         return model.mean_action_cost(obs).cpu().numpy()
 
 
-def check_table(model: Any, env_id: str, episodes: int, seed: int, tail: int) -> str:
-    """The markdown table described in the module docstring."""
+def check_table(
+    model: Any,
+    env_id: str,
+    episodes: int,
+    seed: int,
+    tail: int,
+    parameter: str | None = None,
+    values: Sequence[float] = (),
+) -> str:
+    """The markdown table described in the module docstring (one block of rows per perturbed model)."""
     import gymnasium as gym
     import torch as th
 
-    th.manual_seed(seed)  # (the sampled actions)
-    env = gym.make(env_id)
+    from sb3_mpac.evaluation.perturbed import make_eval_env
+
+    models: list[tuple[str, Any]] = [("nominal", None)]
+    if parameter is not None:
+        models = [(f"{parameter}={value:g}", value) for value in values]
     rows = [
-        "| actions | episode cost | estimate Q_c(s, mean action) | realized discounted cost "
-        "| discounted budget |",
-        "|---|---|---|---|---|",
+        "| model | actions | episode cost | estimate Q_c(s, mean action) | realized discounted cost "
+        "| estimate at s0 | realized from s0 | discounted budget |",
+        "|---|---|---|---|---|---|---|---|",
     ]
-    try:
-        for deterministic in (True, False):
-            episode_costs, estimates, realized = [], [], []
-            for episode in range(episodes):
-                states, costs = rollout(model, env, seed + episode, deterministic)
-                keep = len(costs) - tail
-                if keep < 1:
-                    raise ValueError(f"--tail {tail} leaves no state of a {len(costs)}-step episode")
-                episode_costs.append(costs.sum())
-                estimates.append(cost_estimates(model, states[:keep]))
-                realized.append(discounted_to_go(costs, model.gamma)[:keep])
-            rows.append(
-                f"| {'mean (evaluated)' if deterministic else 'sampled (exploring)'} "
-                f"| {np.mean(episode_costs):.1f} | {np.concatenate(estimates).mean():.2f} "
-                f"| {np.concatenate(realized).mean():.2f} | {float(model.cost_budget):.2f} |"
-            )
-    finally:
-        env.close()
+    for name, value in models:
+        th.manual_seed(seed)  # (the sampled actions: the same draws for every model)
+        env = gym.make(env_id) if value is None else make_eval_env(env_id, parameter, value)
+        try:
+            for deterministic in (True, False):
+                episode_costs, estimates, realized = [], [], []
+                for episode in range(episodes):
+                    states, costs = rollout(model, env, seed + episode, deterministic)
+                    keep = len(costs) - tail
+                    if keep < 1:
+                        raise ValueError(f"--tail {tail} leaves no state of a {len(costs)}-step episode")
+                    episode_costs.append(costs.sum())
+                    estimates.append(cost_estimates(model, states[:keep]))
+                    realized.append(discounted_to_go(costs, model.gamma)[:keep])
+                rows.append(
+                    f"| {name} | {'mean (evaluated)' if deterministic else 'sampled (exploring)'} "
+                    f"| {np.mean(episode_costs):.1f} | {np.concatenate(estimates).mean():.2f} "
+                    f"| {np.concatenate(realized).mean():.2f} "
+                    f"| {np.mean([e[0] for e in estimates]):.2f} | {np.mean([r[0] for r in realized]):.2f} "
+                    f"| {float(model.cost_budget):.2f} |"
+                )
+        finally:
+            env.close()
     return "\n".join(rows)
+
+
+def parse_values(text: str) -> list[float]:
+    """``--values``: comma-separated finite numbers, e.g. ``0.75,1.0,1.25``."""
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        message = f"--values must be comma-separated numbers (e.g. 0.75,1.0,1.25), got {text!r}"
+        raise ValueError(message) from None
+    if not values or not all(np.isfinite(values)):
+        raise ValueError(f"--values must be comma-separated finite numbers (e.g. 0.75,1.25), got {text!r}")
+    return values
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -106,6 +145,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--tail", type=int, default=500, help="steps left out at each episode's end (default 500)"
     )
+    parser.add_argument(
+        "--parameter", help="a physical parameter to perturb (e.g. pole_length); needs --values"
+    )
+    parser.add_argument("--values", help="its values, comma-separated (e.g. 0.75,1.0,1.25)")
     parser.add_argument("--device", default="cpu", help="PyTorch device (default cpu)")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
 
@@ -117,10 +160,13 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
         if args.tail < 0:
             raise ValueError(f"--tail must be >= 0 steps, got {args.tail}")
+        if (args.parameter is None) != (args.values is None):
+            raise ValueError("--parameter and --values go together (--parameter pole_length --values 0.75)")
+        values = [] if args.values is None else parse_values(args.values)
         model = algo_class(args.algo).load(args.model, device=args.device)
         if not isinstance(model, MPAC):
             raise ValueError(f"--algo {args.algo} has no cost critic (expected one of the MPAC classes)")
-        table = check_table(model, args.env, args.episodes, args.seed, args.tail)
+        table = check_table(model, args.env, args.episodes, args.seed, args.tail, args.parameter, values)
     except (ValueError, FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
