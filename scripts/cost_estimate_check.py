@@ -69,6 +69,28 @@ def cost_estimates(model: Any, states: np.ndarray) -> np.ndarray:
         return model.mean_action_cost(obs).cpu().numpy()
 
 
+def policy_row(
+    model: Any, env: Any, name: str, deterministic: bool, episodes: int, seed: int, tail: int
+) -> str:
+    """One row of the table: ``episodes`` episodes of one policy (mean or sampled actions) on ``env``."""
+    episode_costs, estimates, realized = [], [], []
+    for episode in range(episodes):
+        states, costs = rollout(model, env, seed + episode, deterministic)
+        keep = len(costs) - tail
+        if keep < 1:
+            raise ValueError(f"--tail {tail} leaves no state of a {len(costs)}-step episode")
+        episode_costs.append(costs.sum())
+        estimates.append(cost_estimates(model, states[:keep]))
+        realized.append(discounted_to_go(costs, model.gamma)[:keep])
+    return (
+        f"| {name} | {'mean (evaluated)' if deterministic else 'sampled (exploring)'} "
+        f"| {np.mean(episode_costs):.1f} | {np.concatenate(estimates).mean():.2f} "
+        f"| {np.concatenate(realized).mean():.2f} "
+        f"| {np.mean([e[0] for e in estimates]):.2f} | {np.mean([r[0] for r in realized]):.2f} "
+        f"| {float(model.cost_budget):.2f} |"
+    )
+
+
 def check_table(
     model: Any,
     env_id: str,
@@ -96,23 +118,7 @@ def check_table(
         th.manual_seed(seed)  # (the sampled actions: the same draws for every model)
         env = gym.make(env_id) if value is None else make_eval_env(env_id, parameter, value)
         try:
-            for deterministic in (True, False):
-                episode_costs, estimates, realized = [], [], []
-                for episode in range(episodes):
-                    states, costs = rollout(model, env, seed + episode, deterministic)
-                    keep = len(costs) - tail
-                    if keep < 1:
-                        raise ValueError(f"--tail {tail} leaves no state of a {len(costs)}-step episode")
-                    episode_costs.append(costs.sum())
-                    estimates.append(cost_estimates(model, states[:keep]))
-                    realized.append(discounted_to_go(costs, model.gamma)[:keep])
-                rows.append(
-                    f"| {name} | {'mean (evaluated)' if deterministic else 'sampled (exploring)'} "
-                    f"| {np.mean(episode_costs):.1f} | {np.concatenate(estimates).mean():.2f} "
-                    f"| {np.concatenate(realized).mean():.2f} "
-                    f"| {np.mean([e[0] for e in estimates]):.2f} | {np.mean([r[0] for r in realized]):.2f} "
-                    f"| {float(model.cost_budget):.2f} |"
-                )
+            rows += [policy_row(model, env, name, det, episodes, seed, tail) for det in (True, False)]
         finally:
             env.close()
     return "\n".join(rows)
