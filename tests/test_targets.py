@@ -238,3 +238,26 @@ def test_cost_target_action_mean_is_the_deterministic_policys_target(k, shared):
     expected = r"cost_target_action must be one of \('sampled', 'mean'\), got 'mode'"
     with pytest.raises(ValueError, match=expected):
         MPAC("MlpPolicy", SafePointMassEnv(), **{**TINY, "cost_target_action": "mode"})
+
+
+@pytest.mark.parametrize("shared", [True, False])
+@pytest.mark.parametrize("cost_action", ["sampled", "mean"])
+def test_cost_perturbation_epsilon_widens_the_cost_heads_set_only(shared, cost_action):
+    # cost_perturbation_epsilon: the reward heads' targets are those of eps = 0.1, the cost head's those
+    # of eps = 0.5, from the same draws (the same sample and noise for all three models)
+    kwargs = dict(n_perturbations=5, target_action_samples=2, shared_target_noise=shared)
+    kwargs.update(cost_target_action=cost_action)
+    mixed = targets_of(noisy_model(perturbation_epsilon=0.1, cost_perturbation_epsilon=0.5, **kwargs), seed=7)
+    narrow = targets_of(noisy_model(perturbation_epsilon=0.1, **kwargs), seed=7)
+    wide = targets_of(noisy_model(perturbation_epsilon=0.5, **kwargs), seed=7)
+    th.testing.assert_close(mixed[:-1], narrow[:-1], rtol=1e-5, atol=1e-5)
+    th.testing.assert_close(mixed[-1], wide[-1], rtol=1e-5, atol=1e-5)
+    assert float((wide[-1] - narrow[-1]).abs().mean()) > 1e-3  # (the two sets do differ)
+    assert float((wide[:-1] - narrow[:-1]).abs().mean()) > 1e-3
+
+
+def test_cost_perturbation_epsilon_is_checked():
+    with pytest.raises(ValueError, match=r"cost_perturbation_epsilon must be a finite number >= 0.*-0.2"):
+        MPAC("MlpPolicy", SafePointMassEnv(), cost_perturbation_epsilon=-0.2, **TINY)
+    with pytest.raises(ValueError, match=r"shape \(\) or \(4,\)"):
+        MPAC("MlpPolicy", SafePointMassEnv(), cost_perturbation_epsilon=th.full((3,), 0.2), **TINY)

@@ -232,6 +232,12 @@ class MPAC(OffPolicyAlgorithm):
     :param n_critics: Twin critics per head (the min over twins for rewards, max for the cost)
     :param n_perturbations: Perturbed next states n per transition (App. D.1)
     :param perturbation_epsilon: Magnitude eps of the perturbations ``x ~ U[-eps, eps]^d``
+    :param cost_perturbation_epsilon: The cost head's own magnitude eps_c (a float or per-dimension
+        tensor, as ``perturbation_epsilon``): its TD target's n perturbed next states are the reward heads'
+        with the same draws ``u`` rescaled, ``x = eps_c (2u - 1)``, so only the cost critic covers the
+        wider set (one more target pass on n next states). ``None`` (default, the paper's App. D.1): one
+        set for every head. Not in the paper: measured for the cartpole's grid, whose pole lengths change
+        the pole's g / L by up to 33% where eps = 0.1 covers about 10% (docs/rest_trap.md, screen 19)
     :param n_action_samples: Actions N sampled per state from the target actor in the E-step
     :param e_step_critic: Which critics score the E-step's sampled actions (and give the cost
         estimate): ``"target"`` (Acme, the RAMU reference) or ``"online"`` (the critics just updated)
@@ -426,6 +432,7 @@ class MPAC(OffPolicyAlgorithm):
         n_critics: int = 2,
         n_perturbations: int = 5,
         perturbation_epsilon: float = 0.1,
+        cost_perturbation_epsilon: float | None = None,
         n_action_samples: int = 20,
         e_step_critic: str = "online",
         td_policy: str = "target",
@@ -512,6 +519,7 @@ class MPAC(OffPolicyAlgorithm):
         self.n_critics = n_critics
         self.n_perturbations = n_perturbations
         self.perturbation_epsilon = perturbation_epsilon
+        self.cost_perturbation_epsilon = cost_perturbation_epsilon
         self.n_action_samples = n_action_samples
         self.e_step_critic = e_step_critic
         self.td_policy = td_policy
@@ -629,6 +637,9 @@ class MPAC(OffPolicyAlgorithm):
         require_number("cost_limit", self.cost_limit, low_open=False)
         if not isinstance(self.perturbation_epsilon, th.Tensor):
             require_number("perturbation_epsilon", self.perturbation_epsilon, low_open=False)
+        eps_c = self.cost_perturbation_epsilon
+        if eps_c is not None and not isinstance(eps_c, th.Tensor):
+            require_number("cost_perturbation_epsilon", eps_c, low_open=False)
         require_choice("e_step_critic", self.e_step_critic, ("target", "online"))
         require_choice("td_policy", self.td_policy, ("target", "online"))
         require_choice("cost_target_action", self.cost_target_action, COST_TARGET_ACTIONS)
@@ -787,6 +798,8 @@ class MPAC(OffPolicyAlgorithm):
         self._higher_is_worse = th.tensor([False] * m + [True], device=device)
         if self.robust:
             check_epsilon(self.perturbation_epsilon, self.observation_space.shape[0])
+            if self.cost_perturbation_epsilon is not None:
+                check_epsilon(self.cost_perturbation_epsilon, self.observation_space.shape[0])
         self._fixed_phi = None
         if self.weighting == "fixed":
             weights = self.fixed_weights
@@ -1073,17 +1086,23 @@ class MPAC(OffPolicyAlgorithm):
         with ``cost_target_action="mean"``), then the head's risk measure over the n.
         """
         batch, k = obs.shape[0], self.target_action_samples
+        cost_set = self.robust and self.cost_perturbation_epsilon is not None
         if self.robust:
-            n, eps, uniform = self.n_perturbations, self.perturbation_epsilon, noise.perturbation
-            next_states = perturb_next_states(obs, next_obs, n, eps, uniform=uniform)  # (n, B, d)
+            n, eps, eps_c = self.n_perturbations, self.perturbation_epsilon, self.cost_perturbation_epsilon
+            next_states = perturb_next_states(obs, next_obs, n, eps, uniform=noise.perturbation)  # (n, B, d)
+            if cost_set:  # the cost head's n next states: the same draws, its own eps_c -> (2n, B, d)
+                cost_states = perturb_next_states(obs, next_obs, n, eps_c, uniform=noise.perturbation)
+                next_states = th.cat([next_states, cost_states])
         else:
             next_states = next_obs.unsqueeze(0)
         n_samples = next_states.shape[0]
         flat = next_states.reshape(n_samples * batch, -1)
         action_noise = noise.target_action  # (K, n * B, A), or (K, B, A) shared by the n copies
-        if action_noise.shape[1] != n_samples * batch:
+        if action_noise.shape[1] == batch and n_samples > 1:
             action_noise = action_noise.unsqueeze(1).expand(k, n_samples, batch, -1)
             action_noise = action_noise.reshape(k, n_samples * batch, -1)
+        elif action_noise.shape[1] != n_samples * batch:  # the cost set's copies: the reward set's noise
+            action_noise = action_noise.repeat(1, 2, 1)
         policy = self.actor if self.td_policy == "online" else self.actor_target
         mean, std = policy(flat)
         next_actions = mean + std * action_noise  # (K, n * B, A)
@@ -1098,6 +1117,9 @@ class MPAC(OffPolicyAlgorithm):
             q_next = th.cat([q_next[:-1, :k].mean(dim=1), q_next[-1:, k]])  # (H, n, B)
         else:
             q_next = q_next.mean(dim=1)  # (H, n, B)
+        if cost_set:  # the reward heads on the first n next states, the cost head on its own n
+            n = self.n_perturbations
+            q_next = th.cat([q_next[:-1, :n], q_next[-1:, n:]])
         rho = risk_aggregate(q_next, self._risk_weights, self._higher_is_worse)  # (H, B)
         rewards = th.cat([data.vector_rewards, data.costs], dim=1).T  # (H, B)
         return rewards + self.gamma * (1.0 - data.dones.T) * rho
