@@ -128,6 +128,8 @@ def test_recommended_options_are_the_chosen_candidate_and_the_next_tables_mpac()
     assert variant("cpu_cartpole_candidate5.yml", "mpac_task_kp03") == options
     assert variant("cpu_cartpole_v2.yml", "mpac") == options
     assert variant("cpu_cartpole_candidate6.yml", "mpac") == options
+    assert variant("cpu_cartpole_v3.yml", "mpac") == options
+    assert variant("cpu_quadruped.yml", "mpac") == options  # (carried over to the quadruped unchanged)
     for label, change in [
         ("mpac_nonrobust", {"robust": False}),
         ("mpac_cost_expectation", {"cost_risk": "expectation"}),
