@@ -1098,10 +1098,10 @@ class MPAC(OffPolicyAlgorithm):
         n_samples = next_states.shape[0]
         flat = next_states.reshape(n_samples * batch, -1)
         action_noise = noise.target_action  # (K, n * B, A), or (K, B, A) shared by the n copies
-        if action_noise.shape[1] == batch and n_samples > 1:
+        if action_noise.shape[1] == batch:  # shared: the same draws for every copy
             action_noise = action_noise.unsqueeze(1).expand(k, n_samples, batch, -1)
             action_noise = action_noise.reshape(k, n_samples * batch, -1)
-        elif action_noise.shape[1] != n_samples * batch:  # the cost set's copies: the reward set's noise
+        elif cost_set:  # one draw per reward-set copy: the cost set's copies take the same ones
             action_noise = action_noise.repeat(1, 2, 1)
         policy = self.actor if self.td_policy == "online" else self.actor_target
         mean, std = policy(flat)
@@ -1118,7 +1118,6 @@ class MPAC(OffPolicyAlgorithm):
         else:
             q_next = q_next.mean(dim=1)  # (H, n, B)
         if cost_set:  # the reward heads on the first n next states, the cost head on its own n
-            n = self.n_perturbations
             q_next = th.cat([q_next[:-1, :n], q_next[-1:, n:]])
         rho = risk_aggregate(q_next, self._risk_weights, self._higher_is_worse)  # (H, B)
         rewards = th.cat([data.vector_rewards, data.costs], dim=1).T  # (H, B)
