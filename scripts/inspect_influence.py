@@ -27,6 +27,15 @@ the table shows whether the reward heads or the cost move the policy at those st
 ``--mixture-bounds`` (repeatable) adds a mixture row for other per-component KL bounds at the same
 states and actions, e.g. ``--mixture-bounds '{task: 1.0, "*": 0.001}'``: how far, and along which
 head's direction, a policy step with those bounds would move the policy, without training it.
+
+``--lambda-response`` (a per-component Lagrangian model, ``cost_e_step`` ``"penalty"`` or ``"hinge"``)
+shows how the policy step answers the multiplier: for lambda on a grid (``--lambdas``), at the same
+states and actions, the model's policy step with that lambda in place of its own, under both
+``"penalty"`` and ``"hinge"``: the temperature solved (task head), how far the mean action moves, the
+cosine of that move with the cost's own E-step (+1: all towards lower cost), and what the E-step's
+weights buy on each head, ``E_q[Q_i] - E_pi[Q_i]`` (the cost head's negative: lower cost). Where the
+reward heads' values hardly differ between actions (e.g. a swing-up at rest) a small lambda already
+turns the penalty's whole step towards the cost; the hinge leaves actions within the budget alone.
 """
 
 from __future__ import annotations
@@ -202,6 +211,79 @@ def policy_step(
     return f"the model's policy step ({model.e_step}; {how})", weights
 
 
+def lambda_response_table(
+    model: MPAC, states: np.ndarray, lambdas: Sequence[float], n_actions: int | None = None, seed: int = 0
+) -> str:
+    """
+    The per-component Lagrangian policy step at ``states`` for each multiplier in ``lambdas``, under
+    ``cost_e_step="penalty"`` and ``"hinge"`` (the model's other settings as they are), as a markdown
+    table: the mean temperature of the reward heads' E-steps, the mean distance of the E-step's weighted
+    mean action from the policy's, its mean cosine with the cost's own E-step's move, and per head the
+    change of the mean value ``E_q[Q_i] - E_pi[Q_i]`` over the sampled actions.
+    """
+    import torch as th
+
+    from sb3_mpac.common.mpo import action_penalty, e_step_weights, solve_temperatures
+
+    if model.e_step != "per_component" or model.safety != "lagrangian":
+        raise ValueError(
+            "--lambda-response probes the per-component Lagrangian's policy step: the model has "
+            f"e_step={model.e_step!r}, safety={model.safety!r} (need 'per_component', 'lagrangian')"
+        )
+    n = n_actions or model.n_action_samples
+    gen = th.Generator(device=model.device).manual_seed(seed)
+    with th.no_grad():
+        obs = model.policy.obs_features(model.policy.obs_to_tensor(states)[0])
+        mean, std = model.actor_target(obs)
+        actions = mean + std * th.randn((n, *mean.shape), generator=gen, device=model.device)
+        q = model.critic.heads(obs, model._critic_actions(actions).reshape(n * obs.shape[0], -1))
+        q = model._twin_reduce(q).view(-1, n, obs.shape[0])  # (m + 1, N, B), the cost head last
+        phi = model._component_weights(obs)
+        penalty = action_penalty(actions, -1.0, 1.0)
+        start = th.ones(1, device=model.device)
+        cost_move = (
+            e_step_weights(-q[-1], solve_temperatures(-q[-1:], (model.kl_epsilon,), start)[0]).unsqueeze(-1)
+            * actions
+        ).sum(dim=0) - mean
+    names = [*model.component_names, "cost"]
+    saved_mode, saved_temperature = model.cost_e_step, model.temperature.clone()
+    lines = [
+        "| cost_e_step | lambda | temperature | mean shift | cos with the cost's step | "
+        + " | ".join(f"dQ_{name}" for name in names)
+        + " |",
+        "|---|---|---|---|---|" + "---|" * len(names),
+    ]
+    try:
+        for mode in ("penalty", "hinge"):
+            model.cost_e_step = mode
+            for lam in lambdas:
+                model.temperature.copy_(saved_temperature)
+                with th.no_grad():
+                    weights = model._per_component_weights(q, phi, penalty, None, th.tensor(float(lam)))
+                    moved = (weights.unsqueeze(-1) * actions).sum(dim=0) - mean
+                    gains = ((weights * q).sum(dim=1) - q.mean(dim=1)).mean(dim=1)  # (m + 1,)
+                cos = th.nn.functional.cosine_similarity(moved, cost_move, dim=-1).mean()
+                norm = th.linalg.vector_norm(moved, dim=-1).mean()
+                eta = model.temperature[: len(names) - 1].mean()
+                cells = " | ".join(f"{float(g):+.4f}" for g in gains)
+                head = f"| {mode} | {lam:g} | {float(eta):.3g} | {float(norm):.4f} | {float(cos):+.2f}"
+                lines.append(f"{head} | {cells} |")
+    finally:
+        model.cost_e_step = saved_mode
+        model.temperature.copy_(saved_temperature)
+    with th.no_grad():
+        own = model._twin_reduce(model.critic.heads(obs, mean))[-1]
+    spreads = ", ".join(f"{name} {float(q[i].std(dim=0).mean()):.4f}" for i, name in enumerate(names))
+    over = float((q[-1] > model.cost_budget).float().mean())
+    lines.append(
+        f"\n(means over {obs.shape[0]} states, {n} actions each; policy std {float(std.mean()):.3f}; "
+        f"value spread over the actions: {spreads}; Q_c(s, mean action) {float(own.mean()):.2f} against "
+        f"the discounted budget {model.cost_budget:.3g}, {over:.0%} of the sampled actions over it; the "
+        f"model's own lambda {float(model.lagrange_multiplier()):.3g})"
+    )
+    return "\n".join(lines)
+
+
 def parse_bounds(text: str) -> Any:
     """``--mixture-bounds``' YAML (a list or a mapping), or a ValueError that names it."""
     import yaml
@@ -250,6 +332,16 @@ def main(argv: list[str] | None = None) -> int:
         help="with --e-step, one more mixture row with these per-component KL bounds, as "
         "component_kl_epsilons takes them ('{task: 0.1, \"*\": 0.001}' or '[0.01, 0.01, 0.1]'); repeatable",
     )
+    parser.add_argument(
+        "--lambda-response", action="store_true", help="also the policy step's answer to the multiplier"
+    )
+    parser.add_argument(
+        "--lambdas",
+        type=float,
+        nargs="+",
+        default=[0.0, 0.05, 0.1, 0.3, 1.0, 3.0],
+        help="with --lambda-response, the multipliers (default 0 0.05 0.1 0.3 1 3)",
+    )
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
 
     import gymnasium as gym
@@ -277,6 +369,13 @@ def main(argv: list[str] | None = None) -> int:
         bounds = [parse_bounds(text) for text in args.mixture_bounds]
         if bounds and not args.e_step:
             raise ValueError("--mixture-bounds adds rows to the E-step table: give --e-step too")
+        if any(not np.isfinite(lam) or lam < 0 for lam in args.lambdas):
+            raise ValueError(f"--lambdas must be finite numbers >= 0, got {args.lambdas}")
+        if args.lambda_response and (model.e_step != "per_component" or model.safety != "lagrangian"):
+            raise ValueError(
+                "--lambda-response probes the per-component Lagrangian's policy step: the model has "
+                f"e_step={model.e_step!r}, safety={model.safety!r} (need 'per_component', 'lagrangian')"
+            )
         for spec in bounds:  # checked against the model's components before the episode runs
             per_component("--mixture-bounds", spec, model.component_names, model.kl_epsilon)
         episode = episode_states(acting, args.env, args.n_timesteps, args.seed)
@@ -292,6 +391,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.e_step:
         print()
         print(e_step_table(model, episode["states"], mixture_bounds=bounds))
+    if args.lambda_response:
+        print()
+        print(lambda_response_table(model, episode["states"], args.lambdas))
     return 0
 
 

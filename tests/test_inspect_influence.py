@@ -126,3 +126,36 @@ def test_mixture_bounds_add_rows_and_the_models_own_bounds_reproduce_its_row(tmp
     assert "must be a list" in capsys.readouterr().err
     assert script.main([*argv[:-1], "--mixture-bounds", "[0.1, 0.1]"]) == 2
     assert "give --e-step too" in capsys.readouterr().err
+
+
+def test_lambda_response_rows_and_the_hinge_leaves_a_step_within_the_budget(tmp_path, capsys):
+    """``--lambda-response``: one row per mode and lambda; lambda 0 is the same step under both modes;
+    with a budget no sampled action's cost value reaches, the hinge's step is lambda 0's at every lambda,
+    while the penalty's moves towards the cost's own step as lambda grows."""
+    script = load_script("inspect_influence")
+    kwargs = dict(safety="lagrangian", e_step="per_component", cost_e_step="penalty", cost_limit=1e6)
+    _, path = saved(tmp_path, MPAC, "lagrangian", **kwargs)
+    argv = ["--algo", "mpac", "--model", path, "--env", "SafePointMass-v0", "-n", "30", "--lambda-response"]
+    assert script.main([*argv, "--lambdas", "0", "1", "100"]) == 0
+    out = capsys.readouterr().out
+    rows = {
+        tuple(cells[:2]): cells[2:]
+        for line in out.splitlines()
+        if line.startswith("| penalty |") or line.startswith("| hinge |")
+        for cells in [line.strip("| ").split(" | ")]
+    }
+    assert sorted(rows) == sorted((mode, lam) for mode in ("penalty", "hinge") for lam in ("0", "1", "100"))
+    assert "0% of the sampled actions over it" in out
+    assert rows["penalty", "0"] == rows["hinge", "0"] == rows["hinge", "1"] == rows["hinge", "100"]
+    cos = [float(rows["penalty", lam][2]) for lam in ("0", "1", "100")]
+    assert cos[2] > cos[0]  # (the model samples 4 actions: the cosines are coarse)
+    assert rows["penalty", "100"] != rows["penalty", "0"]
+    # bad input is named before the episode runs
+    assert script.main([*argv, "--lambdas", "-1"]) == 2
+    assert "--lambdas must be finite numbers >= 0, got [-1.0]" in capsys.readouterr().err
+    _, crpo = saved(tmp_path, MPAC, "crpo", safety="crpo")
+    assert (
+        script.main(["--algo", "mpac", "--model", crpo, "--env", "SafePointMass-v0", "--lambda-response"])
+        == 2
+    )
+    assert "need 'per_component', 'lagrangian'" in capsys.readouterr().err

@@ -487,8 +487,13 @@ def test_the_constraint_on_recent_episodes_is_their_mean_cost_on_the_budgets_sca
     # Cost 1 at every step of 50-step episodes: each finished episode costs 50
     env = SafePointMassEnv(max_episode_steps=50, hazard_radius=10.0)
     model = tiny(
-        env, safety="lagrangian", constraint_states="episodes", constraint_episodes=3, cost_limit=20.0,
-        cost_horizon=50, lagrangian_pid=[0.5, 0.01, 0.0],
+        env,
+        safety="lagrangian",
+        constraint_states="episodes",
+        constraint_episodes=3,
+        cost_limit=20.0,
+        cost_horizon=50,
+        lagrangian_pid=[0.5, 0.01, 0.0],
     )
     assert model.recent_episode_cost() == pytest.approx(model.cost_budget)  # no episode yet: no violation
     model.learn(250)
@@ -501,8 +506,14 @@ def test_the_constraint_on_recent_episodes_is_their_mean_cost_on_the_budgets_sca
     # the integral's violation clipped (lagrangian_pid_clip=1): the integral rises by K_I x 1 per update
     # (every update sees a finished episode: the first train() comes after the first episode's end)
     clipped = tiny(
-        env, safety="lagrangian", constraint_states="episodes", constraint_episodes=3, cost_limit=20.0,
-        cost_horizon=50, lagrangian_pid=[0.0, 0.01, 0.0], lagrangian_pid_clip=1.0,
+        env,
+        safety="lagrangian",
+        constraint_states="episodes",
+        constraint_episodes=3,
+        cost_limit=20.0,
+        cost_horizon=50,
+        lagrangian_pid=[0.0, 0.01, 0.0],
+        lagrangian_pid_clip=1.0,
     )
     clipped.learn(250)
     assert float(clipped.pid_state[PID_INTEGRAL]) == pytest.approx(0.01 * 1.0 * clipped._n_updates, rel=1e-4)
@@ -539,7 +550,7 @@ def test_pid_lagrangian_bad_input_is_refused():
         tiny(safety="lagrangian", lagrangian_pid=[0.1, 0.01, 0.0], lagrangian_pid_clip=-1.0)
 
 
-@pytest.mark.parametrize("cost_e_step", ["mixture", "penalty"])
+@pytest.mark.parametrize("cost_e_step", ["mixture", "penalty", "hinge"])
 def test_per_component_temperatures_are_logged_and_the_unused_cost_e_step_is_not_solved(cost_e_step):
     model = tiny(safety="lagrangian", e_step="per_component", cost_e_step=cost_e_step, init_temperature=3.0)
     model.learn(250)
@@ -549,8 +560,12 @@ def test_per_component_temperatures_are_logged_and_the_unused_cost_e_step_is_not
     assert all(value > 0 for value in per_head)
     # The reward heads' temperatures are solved in both modes
     assert all(value != pytest.approx(3.0) for value in per_head[:-1])
-    if cost_e_step == "penalty":
-        # The reward heads rank by Q_i - lambda Q_c: the cost's own E-step is neither solved nor in the mean
+    assert ("train/cost_over_budget_fraction" in logged) == (cost_e_step == "hinge")
+    if cost_e_step == "hinge":
+        assert 0.0 <= logged["train/cost_over_budget_fraction"] <= 1.0
+    if cost_e_step in ("penalty", "hinge"):
+        # The reward heads rank by Q_i - lambda Q_c (or its hinge): the cost's own E-step is neither
+        # solved nor in the mean
         assert float(model.temperature[-1]) == 3.0
         assert logged["train/temperature"] == pytest.approx(np.mean(per_head[:-1]), rel=1e-4)
     else:

@@ -10,6 +10,7 @@ current mean: the concave component vetoes the others. MO-MPO's per-component E-
 the two improving components move the policy whatever the curvature of the third.
 """
 
+import pytest
 import torch as th
 
 from sb3_mpac import MPO
@@ -199,6 +200,36 @@ def test_cost_e_step_penalty_scales_with_the_cost_mixture_does_not():
     assert shifts["penalty", 10.0] < -0.05
 
 
+def test_cost_e_step_hinge_charges_only_actions_over_the_budget():
+    """``cost_e_step="hinge"`` ranks by Q_i - lambda max(0, Q_c - B): where every sampled action's cost
+    value is within the budget B the policy step is the unconstrained one whatever lambda (the rest
+    trap of ``"penalty"``, whose large lambda turns any step towards lower cost); where every one is over
+    it, ``"penalty"``'s step (a constant per state changes no ranking); across B, in between."""
+    gen = th.Generator().manual_seed(0)
+    a = 0.3 * th.randn(512, 8, generator=gen)  # (N, B): one action dimension
+    phi, penalty, multiplier = th.full((2, 8), 0.5), th.zeros_like(a), th.tensor(5.0)
+    models = {m: _two_component_mpac(safety="lagrangian", cost_e_step=m) for m in ("penalty", "hinge")}
+    budget = models["hinge"].cost_budget
+    assert budget > 5.0
+
+    def shift(mode: str, cost: th.Tensor | None, lam: th.Tensor | None = multiplier) -> float:
+        q = th.stack([a, a, th.zeros_like(a) if cost is None else cost])  # both rewards rise with a
+        weights = models[mode]._per_component_weights(q, phi, penalty, None, lam)
+        assert th.allclose(weights.sum(dim=0), th.ones(8))
+        return float((weights * a).sum(dim=0).mean())
+
+    free = shift("hinge", None, None)
+    assert free > 0.05
+    within, above, across = budget - 5.0 + a, budget + 50.0 + a, budget + 10.0 * a  # cost rises with a
+    assert shift("hinge", within) == pytest.approx(free, abs=1e-6)
+    assert shift("penalty", within) < -0.05  # lambda 5 reverses the rewards' step
+    assert shift("hinge", above) == pytest.approx(shift("penalty", above), abs=1e-6)
+    assert shift("penalty", across) < shift("hinge", across) < free
+    stats = models["hinge"]._make_stat_names()
+    assert "cost_over_budget_fraction" in stats
+    assert "cost_over_budget_fraction" not in models["penalty"]._make_stat_names()
+
+
 def test_cost_e_step_bad_input_is_refused():
     import pytest
 
@@ -208,5 +239,7 @@ def test_cost_e_step_bad_input_is_refused():
         _two_component_mpac(safety="lagrangian", cost_e_step="scaled")
     with pytest.raises(HyperparameterError, match="needs e_step='per_component' and safety='lagrangian'"):
         _two_component_mpac(safety="crpo", cost_e_step="penalty")
+    with pytest.raises(HyperparameterError, match="cost_e_step='hinge' needs e_step='per_component'"):
+        _two_component_mpac(safety=None, cost_e_step="hinge")
     with pytest.raises(HyperparameterError, match="needs e_step='per_component' and safety='lagrangian'"):
         _two_component_mpac(safety="lagrangian", cost_e_step="penalty", e_step="composite")

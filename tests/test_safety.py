@@ -6,6 +6,7 @@ import torch as th
 from sb3_mpac.common.safety import (
     crpo_use_cost,
     discounted_budget,
+    hinge_cost,
     lagrangian_objective,
     multiplier_loss,
     multiplier_value,
@@ -65,6 +66,14 @@ def test_lagrangian_objective():
     th.testing.assert_close(lagrangian_objective(q_r, q_c, 0.0), q_r)
     with pytest.raises(ValueError, match="same shape"):
         lagrangian_objective(q_r, q_c[:1], 1.0)
+
+
+def test_hinge_cost_charges_only_the_part_above_the_threshold():
+    q_c = th.tensor([[2.0, 9.9, 10.0, 13.5]])
+    th.testing.assert_close(hinge_cost(q_c, 10.0), th.tensor([[0.0, 0.0, 0.0, 3.5]]))
+    th.testing.assert_close(hinge_cost(q_c, th.tensor(0.0)), q_c)  # a tensor threshold; all above it
+    with pytest.raises(ValueError, match="threshold must be a finite number, got nan"):
+        hinge_cost(q_c, float("nan"))
 
 
 @pytest.mark.parametrize("violated", [True, False])

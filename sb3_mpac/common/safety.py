@@ -91,6 +91,24 @@ def lagrangian_objective(q_reward: th.Tensor, q_cost: th.Tensor, multiplier: th.
     return q_reward - multiplier * q_cost
 
 
+def hinge_cost(q_cost: th.Tensor, threshold: th.Tensor | float) -> th.Tensor:
+    """
+    The part of the cost value above a threshold, ``max(0, Q_cost - threshold)``: what a penalty on the
+    state-wise constraint ``Q_c(s, a) <= threshold`` charges (zero wherever an action keeps it).
+
+    Used by ``MPAC(cost_e_step="hinge")``, whose reward heads rank the sampled actions by
+    ``Q_i - lambda * hinge_cost(Q_c, budget)``: one multiplier for the constraint at every state, as
+    the state-wise constraint of Feasible Actor-Critic (Ma et al. 2021) has one per state.
+
+    :param q_cost: cost critic values, any shape
+    :param threshold: the per-state bound on the discounted cost, e.g. the discounted budget
+    :return: tensor of q_cost's shape, >= 0
+    """
+    if not isinstance(threshold, th.Tensor):
+        _check_real("threshold", threshold)
+    return (q_cost - threshold).clamp(min=0.0)
+
+
 def multiplier_value(raw_multiplier: th.Tensor) -> th.Tensor:
     """The Lagrange multiplier ``lambda = softplus(raw) >= 0``."""
     return F.softplus(raw_multiplier)

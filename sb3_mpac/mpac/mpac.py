@@ -54,6 +54,7 @@ from sb3_mpac.common.safety import (
     PID_MULTIPLIER,
     crpo_use_cost,
     discounted_budget,
+    hinge_cost,
     lagrangian_objective,
     multiplier_loss,
     multiplier_value,
@@ -89,7 +90,7 @@ WEIGHTINGS = ("influence", "fixed")
 E_STEPS = ("composite", "per_component")
 CONSTRAINT_STATES = ("replay", "recent", "episodes")
 #: How the cost enters the per-component E-steps under the Lagrangian (``cost_e_step``)
-COST_E_STEPS = ("mixture", "penalty")
+COST_E_STEPS = ("mixture", "penalty", "hinge")
 #: The next action of the cost head's TD target (``cost_target_action``)
 COST_TARGET_ACTIONS = ("sampled", "mean")
 
@@ -309,7 +310,14 @@ class MPAC(OffPolicyAlgorithm):
         ``"penalty"``: no E-step of its own; each reward component's E-step ranks the actions by
         ``Q_i - lambda Q_c``, the Lagrangian of the composite E-step (the constrained MPO of the RWRL
         suite's paper, Dulac-Arnold et al. 2021) taken per component, so the pull scales with lambda
-        and with the cost-Q's differences, as it does with ``e_step="composite"``
+        and with the cost-Q's differences, as it does with ``e_step="composite"``. ``"hinge"``: as
+        ``"penalty"``, on the part of the cost-Q above the discounted budget,
+        ``Q_i - lambda max(0, Q_c - B)``: the penalty of the state-wise constraint ``Q_c(s, a) <= B``
+        (Feasible Actor-Critic, Ma et al. 2021, with one multiplier for all states), so that an action
+        whose cost value is within the budget is not pushed however large lambda is (measured: at the
+        swing-up's rest the task critic hardly differs between actions, and any lambda above about 0.1
+        turns ``"penalty"``'s whole policy step towards lower cost: ``scripts/inspect_influence.py
+        --lambda-response``)
     :param constraint_states: Where the constraint's cost estimate (the CRPO switch, the Lagrangian's
         violation) is taken. ``"replay"`` (Eq. 14 and the RAMU reference): the mean cost-Q over the
         update's replay batch and its sampled actions. ``"recent"``: the mean ``Q_c(s, pi(s))`` (Eq. 13's
@@ -901,6 +909,8 @@ class MPAC(OffPolicyAlgorithm):
             names.append("cost_mode_fraction")
         elif self.safety == "lagrangian":
             names.append("lagrange_multiplier")
+            if self.cost_e_step == "hinge":
+                names.append("cost_over_budget_fraction")
         if self.e_step == "per_component":  # each E-step's own temperature
             names += [f"temperature_{name}" for name in [*self.component_names, "cost"]]
         names += [f"phi_{name}" for name in self.component_names]
@@ -1261,6 +1271,8 @@ class MPAC(OffPolicyAlgorithm):
             elif self.safety == "lagrangian":
                 multiplier = self.lagrange_multiplier()
                 safety_stat = [multiplier]
+                if self.cost_e_step == "hinge":  # where the penalty acts: sampled actions over the budget
+                    safety_stat.append((q_cost > self.cost_budget).float().mean())
         with th.no_grad(), record_function("mpac/e_step"):
             # The actor works in the normalized box; float bounds take action_penalty's scalar path,
             # which neither builds bound tensors nor reads any value back to the host
@@ -1325,8 +1337,8 @@ class MPAC(OffPolicyAlgorithm):
 
     def _cost_e_step_in_use(self) -> bool:
         """Whether ``e_step="per_component"`` solves (and uses) the cost's own E-step: not with the
-        Lagrangian's ``cost_e_step="penalty"``, whose reward heads rank by ``Q_i - lambda Q_c``."""
-        return not (self.safety == "lagrangian" and self.cost_e_step == "penalty")
+        Lagrangian's ``cost_e_step="penalty"`` or ``"hinge"``, whose reward heads rank by the Lagrangian."""
+        return not (self.safety == "lagrangian" and self.cost_e_step in ("penalty", "hinge"))
 
     def _temperature_in_use(self) -> th.Tensor:
         """``train/temperature``: the composite E-step's temperature, or the mean of the per-component
@@ -1334,6 +1346,11 @@ class MPAC(OffPolicyAlgorithm):
         if self.e_step == "per_component" and not self._cost_e_step_in_use():
             return self.temperature[:-1].mean()
         return self.temperature.mean()
+
+    def _penalized_cost(self, q_cost: th.Tensor) -> th.Tensor:
+        """What the multiplier charges under ``cost_e_step="penalty"`` (the cost-Q) or ``"hinge"`` (its
+        part above the discounted budget, :func:`~sb3_mpac.common.safety.hinge_cost`)."""
+        return hinge_cost(q_cost, self.cost_budget) if self.cost_e_step == "hinge" else q_cost
 
     @staticmethod
     def _safe_objective(
@@ -1360,8 +1377,8 @@ class MPAC(OffPolicyAlgorithm):
         reward head and one for the cost (``-Q_c``), each with its own temperature, all temperatures
         (and the action penalty's) in one solve; the reward heads' distributions mixed by ``phi(s)``.
         Under the Lagrangian the cost's distribution is mixed in with weight ``lambda / (1 + lambda)``
-        (``cost_e_step="mixture"``) or each reward head ranks by ``Q_i - lambda Q_c`` (``"penalty"``,
-        which does not solve the cost's own E-step).
+        (``cost_e_step="mixture"``) or each reward head ranks by ``Q_i - lambda Q_c`` (``"penalty"``)
+        or ``Q_i - lambda max(0, Q_c - B)`` (``"hinge"``), neither of which solves the cost's own E-step.
 
         :param q: (H, N, B) twin-reduced values of the N sampled actions, cost head last
         :param phi: (m, B) component weights
@@ -1378,7 +1395,10 @@ class MPAC(OffPolicyAlgorithm):
         else:
             # each component's Lagrangian, Q_i - lambda Q_c (the rewards alone without a multiplier);
             # the cost's own E-step is not solved (its temperature keeps its last value)
-            objectives = rewards if multiplier is None else rewards - multiplier * q[-1:]
+            if multiplier is None:
+                objectives = rewards
+            else:
+                objectives = rewards - multiplier * self._penalized_cost(q[-1:])
             bounds = self._component_epsilons
         n_obj = objectives.shape[0]
         temperatures = solve_temperatures(
