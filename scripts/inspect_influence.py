@@ -211,6 +211,15 @@ def policy_step(
     return f"the model's policy step ({model.e_step}; {how})", weights
 
 
+def check_lambda_model(model: MPAC) -> None:
+    """A ValueError unless ``model`` steps by the per-component Lagrangian (what the lambda table probes)."""
+    if model.e_step != "per_component" or model.safety != "lagrangian":
+        raise ValueError(
+            "--lambda-response probes the per-component Lagrangian's policy step: the model has "
+            f"e_step={model.e_step!r}, safety={model.safety!r} (need 'per_component', 'lagrangian')"
+        )
+
+
 def lambda_response_table(
     model: MPAC, states: np.ndarray, lambdas: Sequence[float], n_actions: int | None = None, seed: int = 0
 ) -> str:
@@ -225,11 +234,7 @@ def lambda_response_table(
 
     from sb3_mpac.common.mpo import action_penalty, e_step_weights, solve_temperatures
 
-    if model.e_step != "per_component" or model.safety != "lagrangian":
-        raise ValueError(
-            "--lambda-response probes the per-component Lagrangian's policy step: the model has "
-            f"e_step={model.e_step!r}, safety={model.safety!r} (need 'per_component', 'lagrangian')"
-        )
+    check_lambda_model(model)
     n = n_actions or model.n_action_samples
     gen = th.Generator(device=model.device).manual_seed(seed)
     with th.no_grad():
@@ -371,11 +376,8 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError("--mixture-bounds adds rows to the E-step table: give --e-step too")
         if any(not np.isfinite(lam) or lam < 0 for lam in args.lambdas):
             raise ValueError(f"--lambdas must be finite numbers >= 0, got {args.lambdas}")
-        if args.lambda_response and (model.e_step != "per_component" or model.safety != "lagrangian"):
-            raise ValueError(
-                "--lambda-response probes the per-component Lagrangian's policy step: the model has "
-                f"e_step={model.e_step!r}, safety={model.safety!r} (need 'per_component', 'lagrangian')"
-            )
+        if args.lambda_response:
+            check_lambda_model(model)
         for spec in bounds:  # checked against the model's components before the episode runs
             per_component("--mixture-bounds", spec, model.component_names, model.kl_epsilon)
         episode = episode_states(acting, args.env, args.n_timesteps, args.seed)
