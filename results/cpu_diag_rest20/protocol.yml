@@ -26,11 +26,17 @@
 # - read either way: against the recommended MPAC's seed 66 (final 1.0 / 0, 100% of the grid within budget;
 #   selected 223.4 / 0, 98.4%), the multiplier's trajectory and train/cost_over_budget_fraction.
 # - no lead: the penalty at within-budget states is not what holds the rest at this scale.
+# Seed 62 (added 2026-12-24 at 12:55, while seed 66's job was at 40k steps and before any job of seed 62):
+# run if seed 66 is a lead, under the same rule, read against the recommended MPAC's seed 62 (candidate 6:
+# final 726.8 / 26 nominal, 34.9% of the grid within budget; selected 733.6, 50.8%): seed 66 is the rest,
+# seed 62 the swing unsafe off the nominal pole. Both leads make protocols/cpu_cartpole_candidate7.yml next.
+#
+#   python scripts/reproduce.py protocols/diag_rest20.yml -o results/cpu_diag_rest20 --n-jobs 1 --methods mpac_hinge --seeds 62
 name: diag_rest20
 description: why MPAC rests on the cartpole swing-up, screen 20 - the recommended MPAC with cost_e_step hinge, seed 66, 100k
 tasks: [CartpoleSwingup-RWRL]
-methods: [crpo]   # not run here: the screen is the variant alone (CRPO's seed 66: cpu_cartpole_v3)
-seeds: [66]
+methods: [crpo]   # not run here: the screen is the variant alone (CRPO's seeds: cpu_cartpole_v3, cpu_cartpole_candidate6)
+seeds: [66, 62]
 n_timesteps: 100000
 
 shared:
