@@ -11,6 +11,8 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.utils import polyak_update
 from toolchain import needs_cpu_toolchain
 
+from sb3_mpac.common.arguments import HyperparameterError
+from sb3_mpac.common.safety import PID_MULTIPLIER, multiplier_value
 from sb3_mpac.envs.toy import SafePointMassEnv
 from sb3_mpac.mpac import MPAC
 from sb3_mpac.mpac.policies import MIN_STD
@@ -548,6 +550,33 @@ def test_pid_lagrangian_bad_input_is_refused():
         tiny(safety="lagrangian", lagrangian_pid_clip=5.0)
     with pytest.raises(HyperparameterError, match="lagrangian_pid_clip"):
         tiny(safety="lagrangian", lagrangian_pid=[0.1, 0.01, 0.0], lagrangian_pid_clip=-1.0)
+
+
+@pytest.mark.parametrize("pid", [None, [0.3, 1e-4, 0.0]])
+def test_lagrange_multiplier_min_floors_the_multiplier_used_not_the_controller(pid):
+    model = tiny(safety="lagrangian", lagrangian_pid=pid, lagrange_multiplier_min=2.5)
+    model.learn(250)
+    assert float(model.lagrange_multiplier()) >= 2.5
+    assert model.logger.name_to_value["train/lagrange_multiplier"] >= 2.5
+    free = tiny(safety="lagrangian", lagrangian_pid=pid)
+    free.learn(250)
+    # the same controller state without the floor: the floor changes the value used, not the controller
+    controller = (
+        free.pid_state[PID_MULTIPLIER] if pid else multiplier_value(free.raw_lagrange_multiplier).detach()
+    )
+    assert float(controller) < 2.5
+    assert float(free.lagrange_multiplier()) == pytest.approx(float(controller))
+
+
+def test_lagrange_multiplier_min_bad_input_is_refused():
+    with pytest.raises(
+        HyperparameterError, match=r"lagrange_multiplier_min must be a finite number >= 0, got -1"
+    ):
+        tiny(safety="lagrangian", lagrange_multiplier_min=-1.0)
+    with pytest.raises(HyperparameterError, match="lagrange_multiplier_min must be a finite number"):
+        tiny(safety="lagrangian", lagrange_multiplier_min=float("nan"))
+    with pytest.raises(HyperparameterError, match="needs safety='lagrangian', got safety='crpo'"):
+        tiny(safety="crpo", lagrange_multiplier_min=1.0)
 
 
 @pytest.mark.parametrize("cost_e_step", ["mixture", "penalty", "hinge"])

@@ -377,6 +377,14 @@ class MPAC(OffPolicyAlgorithm):
         the first 13 training episodes cost 450-930, a violation of up to 83 against at most -10 below
         the budget, which an integral would take for tens of episodes to unwind (docs/rest_trap.md,
         screen 16)
+    :param lagrange_multiplier_min: With ``safety="lagrangian"``, a floor on the multiplier the policy
+        steps use (the controller itself, Adam's parameter or the PID state, is not changed): lambda is
+        ``max(lagrange_multiplier_min, lambda_controller)``. With ``cost_e_step="hinge"`` the penalty
+        ``max(0, Q_c - B)`` is the exact (l1) penalty of the state-wise constraint ``Q_c(s, a) <= B``: any
+        multiplier above the constraint's own gives the constrained optimum (Nocedal and Wright 2006,
+        "Numerical Optimization", Sec. 17.2), so a floor keeps the constraint enforced while the
+        controller's estimate lags the policy (measured: docs/rest_trap.md, screen 20). With
+        ``"penalty"`` or ``"mixture"`` a floor pushes every state towards lower cost. ``0``: no floor
     :param normalize_values: Each critic head fits its values divided by the running std of its
         discounted returns (``sb3_mpac.common.value_scale``; the RAMU reference scales its critics so),
         the final layer rescaled so that Q-values do not jump when the scale changes. The paper is
@@ -480,6 +488,7 @@ class MPAC(OffPolicyAlgorithm):
         lagrangian_lr: float = 1e-3,
         lagrangian_pid: tuple[float, float, float] | list[float] | None = None,
         lagrangian_pid_clip: float | None = None,
+        lagrange_multiplier_min: float = 0.0,
         target_update_interval: int = 1,
         actor_target_update_interval: int | None = None,
         normalize_values: bool = True,
@@ -567,6 +576,7 @@ class MPAC(OffPolicyAlgorithm):
         self.lagrangian_lr = lagrangian_lr
         self.lagrangian_pid = lagrangian_pid
         self.lagrangian_pid_clip = lagrangian_pid_clip
+        self.lagrange_multiplier_min = lagrange_multiplier_min
         self.q_bound_tolerance = q_bound_tolerance
         self.clip_td_targets = clip_td_targets
         self.normalize_values = normalize_values
@@ -668,6 +678,12 @@ class MPAC(OffPolicyAlgorithm):
                 raise HyperparameterError(
                     f"lagrangian_pid={gains!r} needs safety='lagrangian', got safety={self.safety!r}"
                 )
+        require_number("lagrange_multiplier_min", self.lagrange_multiplier_min, low_open=False)
+        if self.lagrange_multiplier_min > 0 and self.safety != "lagrangian":
+            raise HyperparameterError(
+                f"lagrange_multiplier_min={self.lagrange_multiplier_min!r} is a floor on the Lagrange "
+                f"multiplier: it needs safety='lagrangian', got safety={self.safety!r}"
+            )
         if self.lagrangian_pid_clip is not None:
             require_number("lagrangian_pid_clip", self.lagrangian_pid_clip)
             if self.lagrangian_pid is None:
@@ -1210,10 +1226,13 @@ class MPAC(OffPolicyAlgorithm):
 
     def lagrange_multiplier(self) -> th.Tensor:
         """The Lagrange multiplier the next policy step uses (``safety="lagrangian"``), detached: the
-        PID Lagrangian's (``lagrangian_pid``) or ``softplus`` of the learned parameter."""
+        PID Lagrangian's (``lagrangian_pid``) or ``softplus`` of the learned parameter, at least
+        ``lagrange_multiplier_min`` (the floor applies to the value used, not to the controller's state)."""
         if self._pid_gains is not None:  # a copy: the update overwrites pid_state in place
-            return self.pid_state[PID_MULTIPLIER].clone()
-        return multiplier_value(self.raw_lagrange_multiplier).detach()
+            value = self.pid_state[PID_MULTIPLIER].clone()
+        else:
+            value = multiplier_value(self.raw_lagrange_multiplier).detach()
+        return value.clamp(min=self.lagrange_multiplier_min) if self.lagrange_multiplier_min > 0 else value
 
     def recent_episode_cost(self) -> float:
         """
