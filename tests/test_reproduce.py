@@ -553,9 +553,15 @@ def test_committed_training_curves_cover_exactly_the_committed_jobs(results):
 
     if not (results / "training_curves.csv").is_file():
         pytest.skip(f"{results} has no training_curves.csv")
+    from sb3_mpac.evaluation.callbacks import SELECTED_SUFFIX
+
     curves = pd.read_csv(results / "training_curves.csv")
-    assert job_keys(curves) == {p.stem for p in (results / "episodes").glob("*.csv")}
     protocol = load_protocol(results / "protocol.yml")
+    expected = job_keys(curves)
+    if protocol.evaluation.get("best_feasible"):  # each trained job's selected model has its own rows
+        keys = curves[["label", "env", "seed"]].drop_duplicates().itertuples(index=False)
+        expected |= {f"{label}{SELECTED_SUFFIX}_{env}_seed{seed}" for label, env, seed in keys}
+    assert expected == {p.stem for p in (results / "episodes").glob("*.csv")}
     steps = protocol.training["eval_freq"] * np.arange(
         1, protocol.n_timesteps // protocol.training["eval_freq"] + 1
     )
