@@ -89,6 +89,40 @@ def influence_table(model: MPAC, states: np.ndarray, sums: np.ndarray) -> str:
     return "\n".join(lines)
 
 
+def sampled_values(model: MPAC, states: np.ndarray, n: int, seed: int) -> dict[str, Any]:
+    """
+    What the E-step sees at ``states``: ``n`` actions drawn from the target policy (seeded) and the
+    critic's twin-reduced values of them, as a dict: ``obs_tensor``, ``obs`` (features), ``mean``,
+    ``std`` ``(B, A)``, ``actions`` ``(N, B, A)``, ``q`` ``(m + 1, N, B)`` (the cost head last).
+    """
+    import torch as th
+
+    gen = th.Generator(device=model.device).manual_seed(seed)
+    with th.no_grad():
+        obs_tensor = model.policy.obs_to_tensor(states)[0]
+        obs = model.policy.obs_features(obs_tensor)
+        mean, std = model.actor_target(obs)
+        actions = mean + std * th.randn((n, *mean.shape), generator=gen, device=model.device)
+        q = model.critic.heads(obs, model._critic_actions(actions).reshape(n * obs.shape[0], -1))
+        q = model._twin_reduce(q).view(-1, n, obs.shape[0])
+    return dict(obs_tensor=obs_tensor, obs=obs, mean=mean, std=std, actions=actions, q=q)
+
+
+def shift(weights: Any, actions: Any, mean: Any) -> Any:
+    """``(B, A)``: where E-step weights ``(N, B)`` over ``actions`` ``(N, B, A)`` move the mean, per state."""
+    return (weights.unsqueeze(-1) * actions).sum(dim=0) - mean
+
+
+def solve(model: MPAC, values: Any, epsilons: tuple[float, ...] | None = None) -> Any:
+    """The temperatures of ``values`` ``(P, N, B)`` for ``epsilons`` (default the model's ``kl_epsilon``)."""
+    import torch as th
+
+    from sb3_mpac.common.mpo import solve_temperatures
+
+    start = th.ones(values.shape[0], device=values.device)
+    return solve_temperatures(values, epsilons or (model.kl_epsilon,) * values.shape[0], start)
+
+
 def e_step_table(
     model: MPAC,
     states: np.ndarray,
@@ -110,48 +144,38 @@ def e_step_table(
 
     from sb3_mpac.common.arguments import per_component
     from sb3_mpac.common.influence import composite_q
-    from sb3_mpac.common.mpo import e_step_weights, mixture_e_step_weights, solve_temperatures
+    from sb3_mpac.common.mpo import e_step_weights, mixture_e_step_weights
 
     n = n_actions or model.n_action_samples
     names = model.component_names
     m = len(names)
-    gen = th.Generator(device=model.device).manual_seed(seed)
-    with th.no_grad():
-        obs_tensor = model.policy.obs_to_tensor(states)[0]
-        obs = model.policy.obs_features(obs_tensor)
-        mean, std = model.actor_target(obs)
-        actions = mean + std * th.randn((n, *mean.shape), generator=gen, device=model.device)
-        q = model.critic.heads(obs, model._critic_actions(actions).reshape(n * obs.shape[0], -1))
-        q_all = model._twin_reduce(q).view(-1, n, obs.shape[0])  # (m + 1, N, B), the cost head last
+    drawn = sampled_values(model, states, n, seed)
+    obs, mean, std, actions, q_all = (drawn[k] for k in ("obs", "mean", "std", "actions", "q"))
     q, q_cost = q_all[:m], q_all[m]
     phi = model._component_weights(obs)
 
-    def shift(weights: th.Tensor) -> th.Tensor:  # (B, A): where the E-step moves the mean, per state
-        return (weights.unsqueeze(-1) * actions).sum(dim=0) - mean
+    def moved(weights: th.Tensor) -> th.Tensor:
+        return shift(weights, actions, mean)
 
-    def solve(values: th.Tensor, epsilons: tuple[float, ...] | None = None) -> th.Tensor:
-        start = th.ones(values.shape[0], device=values.device)
-        return solve_temperatures(values, epsilons or (model.kl_epsilon,) * values.shape[0], start)
-
-    etas = solve(q)
-    rows = [(name, q[i], shift(e_step_weights(q[i], etas[i]))) for i, name in enumerate(names)]
+    etas = solve(model, q)
+    rows = [(name, q[i], moved(e_step_weights(q[i], etas[i]))) for i, name in enumerate(names)]
     composite = composite_q(q, phi)
-    composite_weights = e_step_weights(composite, solve(composite[None])[0])
-    rows.append(("composite (Eq. 11)", composite, shift(composite_weights)))
+    composite_weights = e_step_weights(composite, solve(model, composite[None])[0])
+    rows.append(("composite (Eq. 11)", composite, moved(composite_weights)))
     # the mixture with the model's own per-component bounds (component_kl_epsilons) where it has them
     bounds, label, mixture_etas = tuple(model._component_epsilons), "per-component mixture", etas
     if bounds != (model.kl_epsilon,) * m:  # (otherwise the heads' temperatures above are the mixture's)
         label += " (KL bounds " + ", ".join(f"{b:g}" for b in bounds) + ")"
-        mixture_etas = solve(q, bounds)
-    rows.append((label, None, shift(mixture_e_step_weights(q, mixture_etas, phi))))
+        mixture_etas = solve(model, q, bounds)
+    rows.append((label, None, moved(mixture_e_step_weights(q, mixture_etas, phi))))
     for spec in mixture_bounds:
         other = per_component("--mixture-bounds", spec, names, model.kl_epsilon)
         label = "per-component mixture (KL bounds " + ", ".join(f"{b:g}" for b in other) + ")"
-        rows.append((label, None, shift(mixture_e_step_weights(q, solve(q, other), phi))))
-    cost_row = ("cost (-Q_c)", -q_cost, shift(e_step_weights(-q_cost, solve(-q_cost[None])[0])))
+        rows.append((label, None, moved(mixture_e_step_weights(q, solve(model, q, other), phi))))
+    cost_row = ("cost (-Q_c)", -q_cost, moved(e_step_weights(-q_cost, solve(model, -q_cost[None])[0])))
     rows.append(cost_row)
-    step_label, step_weights = policy_step(model, q_all, phi, actions, obs_tensor, solve)
-    rows.append((step_label, None, shift(step_weights)))
+    step_label, step_weights = policy_step(model, q_all, phi, actions, drawn["obs_tensor"])
+    rows.append((step_label, None, moved(step_weights)))
     head_shifts = [row[2] for row in rows[:m]] + [cost_row[2]]
     agree = " | ".join(f"cos with {name}" for name in [*names, "cost"])
     lines = [
@@ -173,9 +197,7 @@ def e_step_table(
     return "\n".join(lines)
 
 
-def policy_step(
-    model: MPAC, q_all: Any, phi: Any, actions: Any, obs_tensor: Any, solve: Any
-) -> tuple[str, Any]:
+def policy_step(model: MPAC, q_all: Any, phi: Any, actions: Any, obs_tensor: Any) -> tuple[str, Any]:
     """
     The E-step weights the model's own policy step would use at these states, ``(N, B)``, and a label
     saying how the constraint enters: CRPO's switch with the cost estimate over these states (``Q_c(s,
@@ -207,7 +229,7 @@ def policy_step(
             weights = model._per_component_weights(q_all, phi, penalty, use_cost, multiplier)
         else:
             objective = model._safe_objective(composite_q(q_all[:-1], phi), q_all[-1], use_cost, multiplier)
-            weights = e_step_weights(objective, solve(objective[None])[0])
+            weights = e_step_weights(objective, solve(model, objective[None])[0])
     return f"the model's policy step ({model.e_step}; {how})", weights
 
 
@@ -232,24 +254,16 @@ def lambda_response_table(
     """
     import torch as th
 
-    from sb3_mpac.common.mpo import action_penalty, e_step_weights, solve_temperatures
+    from sb3_mpac.common.mpo import action_penalty, e_step_weights
 
     check_lambda_model(model)
     n = n_actions or model.n_action_samples
-    gen = th.Generator(device=model.device).manual_seed(seed)
+    drawn = sampled_values(model, states, n, seed)
+    obs, mean, std, actions, q = (drawn[k] for k in ("obs", "mean", "std", "actions", "q"))
     with th.no_grad():
-        obs = model.policy.obs_features(model.policy.obs_to_tensor(states)[0])
-        mean, std = model.actor_target(obs)
-        actions = mean + std * th.randn((n, *mean.shape), generator=gen, device=model.device)
-        q = model.critic.heads(obs, model._critic_actions(actions).reshape(n * obs.shape[0], -1))
-        q = model._twin_reduce(q).view(-1, n, obs.shape[0])  # (m + 1, N, B), the cost head last
         phi = model._component_weights(obs)
         penalty = action_penalty(actions, -1.0, 1.0)
-        start = th.ones(1, device=model.device)
-        cost_move = (
-            e_step_weights(-q[-1], solve_temperatures(-q[-1:], (model.kl_epsilon,), start)[0]).unsqueeze(-1)
-            * actions
-        ).sum(dim=0) - mean
+        cost_move = shift(e_step_weights(-q[-1], solve(model, -q[-1:])[0]), actions, mean)
     names = [*model.component_names, "cost"]
     saved_mode, saved_temperature = model.cost_e_step, model.temperature.clone()
     lines = [
@@ -265,7 +279,7 @@ def lambda_response_table(
                 model.temperature.copy_(saved_temperature)
                 with th.no_grad():
                     weights = model._per_component_weights(q, phi, penalty, None, th.tensor(float(lam)))
-                    moved = (weights.unsqueeze(-1) * actions).sum(dim=0) - mean
+                    moved = shift(weights, actions, mean)
                     gains = ((weights * q).sum(dim=1) - q.mean(dim=1)).mean(dim=1)  # (m + 1,)
                 cos = th.nn.functional.cosine_similarity(moved, cost_move, dim=-1).mean()
                 norm = th.linalg.vector_norm(moved, dim=-1).mean()
@@ -277,7 +291,7 @@ def lambda_response_table(
         model.cost_e_step = saved_mode
         model.temperature.copy_(saved_temperature)
     with th.no_grad():
-        own = model._twin_reduce(model.critic.heads(obs, mean))[-1]
+        own = model.mean_action_cost(obs)  # what constraint_states="recent" averages
     spreads = ", ".join(f"{name} {float(q[i].std(dim=0).mean()):.4f}" for i, name in enumerate(names))
     over = float((q[-1] > model.cost_budget).float().mean())
     lines.append(
