@@ -488,15 +488,14 @@ def test_the_constraint_on_recent_episodes_is_their_mean_cost_on_the_budgets_sca
 
     # Cost 1 at every step of 50-step episodes: each finished episode costs 50
     env = SafePointMassEnv(max_episode_steps=50, hazard_radius=10.0)
-    model = tiny(
-        env,
+    episodes = dict(
         safety="lagrangian",
         constraint_states="episodes",
         constraint_episodes=3,
         cost_limit=20.0,
         cost_horizon=50,
-        lagrangian_pid=[0.5, 0.01, 0.0],
     )
+    model = tiny(env, **episodes, lagrangian_pid=[0.5, 0.01, 0.0])
     assert model.recent_episode_cost() == pytest.approx(model.cost_budget)  # no episode yet: no violation
     model.learn(250)
     assert list(model.ep_cost_buffer) == [50.0] * 5
@@ -507,16 +506,7 @@ def test_the_constraint_on_recent_episodes_is_their_mean_cost_on_the_budgets_sca
     assert model.logger.name_to_value["train/cost_estimate"] == pytest.approx(expected, rel=1e-6)
     # the integral's violation clipped (lagrangian_pid_clip=1): the integral rises by K_I x 1 per update
     # (every update sees a finished episode: the first train() comes after the first episode's end)
-    clipped = tiny(
-        env,
-        safety="lagrangian",
-        constraint_states="episodes",
-        constraint_episodes=3,
-        cost_limit=20.0,
-        cost_horizon=50,
-        lagrangian_pid=[0.0, 0.01, 0.0],
-        lagrangian_pid_clip=1.0,
-    )
+    clipped = tiny(env, **episodes, lagrangian_pid=[0.0, 0.01, 0.0], lagrangian_pid_clip=1.0)
     clipped.learn(250)
     assert float(clipped.pid_state[PID_INTEGRAL]) == pytest.approx(0.01 * 1.0 * clipped._n_updates, rel=1e-4)
     # only the last constraint_episodes count, and the next train() feeds them to the update
