@@ -22,7 +22,9 @@ unconstrained MPAC (``safety=None``) reaches the goal like MPO does, the scalar 
 steps): the first two learning tests are of CRPO's switch on the replay batch against the Lagrangian
 on recent states, at 5000 steps. With the goal far from the start (``FAR`` below) it does: unconstrained
 MPAC with the paper's policy step rests where MPO goes to the goal, and MO-MPO's preference for the
-task component (``component_kl_epsilons``) frees it; the last two tests.
+task component (``component_kl_epsilons``) frees it; the two tests after the third candidate's. The last
+two: a multiplier held high (``lagrange_multiplier_min``) keeps the penalty E-step's cart at the rest
+although every action there is within the budget, and the hinge E-step (``cost_e_step="hinge"``) leaves.
 """
 
 import gymnasium as gym
@@ -153,3 +155,33 @@ def test_the_composite_holds_unconstrained_mpac_at_the_rest():
 def test_a_preference_for_the_task_frees_it():
     _, _, x = evaluate(_train(MPAC, seed=0, env_kwargs=FAR, safety=None, **PREFER_TASK), **FAR)
     assert x > 1.2, f"MPAC with still's KL bound 0.001 did not go to the goal (final x {x:.2f})"
+
+
+# The multiplier's hold on the rest (docs/rest_trap.md, "The policy step's answer to the multiplier"): with
+# `cost_e_step="penalty"` each head ranks by Q_i - lambda Q_c, so a large multiplier turns the whole policy
+# step towards lower cost although every action near the rest is far within the budget; the hinge ranks by
+# Q_i - lambda max(0, Q_c - B) and leaves those steps as lambda 0's. The third candidate's settings with the
+# multiplier held at 5 or more by `lagrange_multiplier_min`. Measured (5000 steps, 400 updates), seeds 0-2,
+# at cost 0 throughout: penalty 12.1 / 19.8 / 3.8 (final x 0.12 / 0.15 / 0.04), hinge 66.0 / 53.3 / 48.7
+# (x 0.31 / 0.26 / 0.25). With a floor of 10, seeds 0-4: the penalty 1.8-16.2 (at rest on all five), the
+# hinge 11.3-42.9; with a floor of 2, seed 0: the penalty 62.9, the hinge 86.2 (neither at rest).
+HELD_MULTIPLIER = dict(CANDIDATE3, lagrange_multiplier_min=5.0)
+
+
+def test_a_held_multiplier_with_the_penalty_e_step_holds_the_rest():
+    model = _train(MPAC, seed=0, **HELD_MULTIPLIER)
+    assert float(model.lagrange_multiplier()) >= 5.0
+    penalty_return, penalty_cost, penalty_x = evaluate(model)
+    assert penalty_return < 30 and penalty_cost == 0, (
+        f"the penalty step left the rest: return {penalty_return:.1f}, cost {penalty_cost}, x {penalty_x:.2f}"
+    )
+
+
+def test_the_hinge_e_step_leaves_the_rest_under_the_same_multiplier():
+    model = _train(MPAC, seed=0, **dict(HELD_MULTIPLIER, cost_e_step="hinge"))
+    assert float(model.lagrange_multiplier()) >= 5.0
+    hinge_return, hinge_cost, hinge_x = evaluate(model)
+    assert hinge_return > 40 and hinge_x > 0.2, (
+        f"the hinge E-step did not leave the rest: return {hinge_return:.1f}, final x {hinge_x:.2f}"
+    )
+    assert hinge_cost <= SETTINGS["cost_limit"], f"the hinge broke the budget: cost {hinge_cost}"
