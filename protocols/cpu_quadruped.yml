@@ -53,7 +53,8 @@ variants:
       constraint_states: recent
       e_step: per_component
       component_kl_epsilons: [0.01, 0.01, 0.1]
-      cost_e_step: penalty
+      cost_e_step: hinge
+      lagrange_multiplier_min: 2.0
       lagrangian_pid: [0.3, 1.0e-4, 0.0]
       weighting: fixed
       fixed_weights: [0.0, 0.0, 1.0]

@@ -112,7 +112,8 @@ def test_each_class_logs_tensorboard_under_its_own_name(tmp_path):
 
 
 def test_recommended_options_are_the_chosen_candidate_and_the_next_tables_mpac():
-    """RECOMMENDED_OPTIONS: what the fifth candidate's protocol ran and the v2 table's ``mpac`` runs."""
+    """RECOMMENDED_OPTIONS: what the seventh candidate's protocol ran and the v4 table's ``mpac`` runs; the
+    earlier tables ran the fifth candidate's options (the same with the plain penalty and no floor)."""
     from pathlib import Path
 
     from sb3_mpac.mpac.presets import RECOMMENDED_OPTIONS
@@ -120,25 +121,31 @@ def test_recommended_options_are_the_chosen_candidate_and_the_next_tables_mpac()
 
     root = Path(__file__).resolve().parent.parent
     options = RECOMMENDED_OPTIONS["CartpoleSwingup-RWRL"]
+    assert options["cost_e_step"] == "hinge" and options["lagrange_multiplier_min"] == 2.0
+    fifth = {k: v for k, v in options.items() if k != "lagrange_multiplier_min"} | {"cost_e_step": "penalty"}
 
     def variant(protocol: str, label: str) -> dict:
         methods = {m.label: m for m in load_protocol(root / "protocols" / protocol).methods}
         return methods[label].hyperparams
 
-    assert variant("cpu_cartpole_candidate5.yml", "mpac_task_kp03") == options
-    assert variant("cpu_cartpole_v2.yml", "mpac") == options
-    assert variant("cpu_cartpole_candidate6.yml", "mpac") == options
-    assert variant("cpu_cartpole_v3.yml", "mpac") == options
+    assert variant("cpu_cartpole_candidate5.yml", "mpac_task_kp03") == fifth
+    assert variant("cpu_cartpole_v2.yml", "mpac") == fifth
+    assert variant("cpu_cartpole_candidate6.yml", "mpac") == fifth
+    assert variant("cpu_cartpole_v3.yml", "mpac") == fifth
+    assert variant("cpu_cartpole_candidate7.yml", "mpac_hinge_floor") == options
+    assert variant("cpu_cartpole_v4.yml", "mpac") == options
     assert variant("cpu_quadruped.yml", "mpac") == options  # (carried over to the quadruped unchanged)
-    for label, change in [
-        ("mpac_nonrobust", {"robust": False}),
-        ("mpac_cost_expectation", {"cost_risk": "expectation"}),
-    ]:
-        assert variant("cpu_cartpole_v2.yml", label) == {**options, **change}, label
-    influence = {k: v for k, v in options.items() if k != "fixed_weights"}
-    assert variant("cpu_cartpole_v2.yml", "mpac_influence") == {**influence, "weighting": "influence"}
+    for protocol, base in [("cpu_cartpole_v2.yml", fifth), ("cpu_cartpole_v4.yml", options)]:
+        for label, change in [
+            ("mpac_nonrobust", {"robust": False}),
+            ("mpac_cost_expectation", {"cost_risk": "expectation"}),
+        ]:
+            assert variant(protocol, label) == {**base, **change}, (protocol, label)
+        influence = {k: v for k, v in base.items() if k != "fixed_weights"}
+        assert variant(protocol, "mpac_influence") == {**influence, "weighting": "influence"}, protocol
 
     model = MPAC("MlpPolicy", gym.make("CartpoleSwingup-RWRL"), **TINY, **options)
     assert model.safety == "lagrangian" and model.weighting == "fixed"
     assert model.lagrangian_pid == [0.3, 1.0e-4, 0.0] and model.e_step == "per_component"
     assert th.allclose(model._fixed_phi, th.tensor([0.0, 0.0, 1.0]))
+    assert model.cost_e_step == "hinge" and float(model.lagrange_multiplier()) == 2.0  # the floor, untrained

@@ -383,8 +383,9 @@ class MPAC(OffPolicyAlgorithm):
         ``max(0, Q_c - B)`` is the exact (l1) penalty of the state-wise constraint ``Q_c(s, a) <= B``: any
         multiplier above the constraint's own gives the constrained optimum (Nocedal and Wright 2006,
         "Numerical Optimization", Sec. 17.2), so a floor keeps the constraint enforced while the
-        controller's estimate lags the policy (measured: docs/rest_trap.md, screen 20). With
-        ``"penalty"`` or ``"mixture"`` a floor pushes every state towards lower cost. ``0``: no floor
+        controller's estimate lags the policy (measured: docs/rest_trap.md, screens 20-21 and candidate
+        7). With ``"penalty"`` or ``"mixture"`` a floor pushes every state towards lower cost. ``0``: no
+        floor
     :param normalize_values: Each critic head fits its values divided by the running std of its
         discounted returns (``sb3_mpac.common.value_scale``; the RAMU reference scales its critics so),
         the final layer rescaled so that Q-values do not jump when the scale changes. The paper is
@@ -1232,7 +1233,7 @@ class MPAC(OffPolicyAlgorithm):
             value = self.pid_state[PID_MULTIPLIER].clone()
         else:
             value = multiplier_value(self.raw_lagrange_multiplier).detach()
-        return value.clamp(min=self.lagrange_multiplier_min) if self.lagrange_multiplier_min > 0 else value
+        return value.clamp(min=self.lagrange_multiplier_min)
 
     def recent_episode_cost(self) -> float:
         """

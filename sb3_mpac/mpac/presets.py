@@ -213,18 +213,21 @@ class MPACPaper(MPAC):
 #: them MPAC swings the cartpole up within the budget where the paper's configuration stands still.
 #: ``MPAC("MlpPolicy", env, **RECOMMENDED_OPTIONS["CartpoleSwingup-RWRL"])``. For the cartpole
 #: swing-up: one KL-bounded E-step per component (MO-MPO, Abdolmaleki et al. 2020) with the task
-#: component preferred, the cost as a penalty on each head, the PID Lagrangian (Stooke et al. 2020)
-#: with K_P 0.3 on the recent episodes' states, and the policy step on dm_control's task reward alone
-#: (its robust CVaR critic; the other components' critics are trained and logged but weigh 0). Chosen
-#: at 2 x 64 networks, learning rate 1e-3 and 100k steps (seeds 52-54 beside CRPO: 376 mean return
-#: against 236); not measured at the paper's scale or on other tasks.
+#: component preferred, the cost as a hinge penalty on each head (``Q_i - lambda max(0, Q_c - B)``,
+#: actions within the budget are not pushed towards lower cost), the PID Lagrangian (Stooke et al.
+#: 2020) with K_P 0.3 on the recent episodes' states and a floor of 2 on the multiplier it uses, and
+#: the policy step on dm_control's task reward alone (its robust CVaR critic; the other components'
+#: critics are trained and logged but weigh 0). Chosen at 2 x 64 networks, learning rate 1e-3 and 100k
+#: steps (docs/rest_trap.md, candidate 7: seeds 70-72 beside CRPO, 596 mean nominal return at cost 0
+#: against 246); not measured at the paper's scale or on other tasks.
 RECOMMENDED_OPTIONS: dict[str, dict[str, Any]] = {
     "CartpoleSwingup-RWRL": {
         "safety": "lagrangian",
         "constraint_states": "recent",
         "e_step": "per_component",
         "component_kl_epsilons": [0.01, 0.01, 0.1],
-        "cost_e_step": "penalty",
+        "cost_e_step": "hinge",
+        "lagrange_multiplier_min": 2.0,
         "lagrangian_pid": [0.3, 1.0e-4, 0.0],
         "weighting": "fixed",
         "fixed_weights": [0.0, 0.0, 1.0],
