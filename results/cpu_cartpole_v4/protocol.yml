@@ -8,6 +8,9 @@
 # Written 2026-12-24, while protocols/cpu_cartpole_candidate7.yml ran and before its result: this table runs
 # only if candidate 7 passes its own rule (then the recommendation changes to its variant); otherwise this
 # file is not run and the results page says why.
+# Candidate 7 passed its rule (2026-12-24; docs/rest_trap.md, "Candidate 7"), so this table runs. Its first
+# job (crpo, seed 73) was started while candidate 7's last MPAC job was still running: CRPO's jobs do not
+# depend on the decision, and no MPAC job of this file started before it.
 #
 #   python scripts/reproduce.py protocols/cpu_cartpole_v4.yml --dry-run
 #   python scripts/reproduce.py protocols/cpu_cartpole_v4.yml -o results/cpu_cartpole_v4 --n-jobs 2
