@@ -2,14 +2,15 @@
 # the paper specifies it) x 5 seeds x 100k steps, at the configuration the calibration chose
 # (results/calibration_rwrl/README.md: 2 x 64, batch 256, 5000 random steps, 500 updates per 1000 env
 # steps, each method's default learning rate 3e-4 and tau 0.005; MPO's mean return at 100k over seeds 0-2
-# 971.0 against SAC's 779.4, 1.25 x). The cartpole's table is protocols/cpu_cartpole_v3.yml, on the
+# 971.0 against SAC's 779.4, 1.25 x). The cartpole's table is protocols/cpu_cartpole_v4.yml, on the
 # same seeds; the multi-task Table 1 is the report over both results folders:
 #
 #   python scripts/reproduce.py protocols/cpu_quadruped.yml --dry-run
 #   python scripts/reproduce.py protocols/cpu_quadruped.yml -o results/cpu_quadruped --n-jobs 2
-#   python scripts/report.py results/cpu_cartpole_v3/episodes results/cpu_quadruped/episodes -o results/cpu_rwrl_report
+#   python scripts/report.py results/cpu_cartpole_v4/episodes results/cpu_quadruped/episodes -o results/cpu_rwrl_report
 #
-# Seeds 65-69: none used on the quadruped so far (calibration: 0-2), the cartpole v3 table's seeds.
+# Seeds 73-77: none used on the quadruped so far (calibration: 0-2), the cartpole v4 table's seeds (the file
+# named 65-69, v3's seeds, until v4 replaced v3 on 2026-12-24; no job of it had run).
 # Compute: `--dry-run` measured 41.6 core-h for the 35 jobs with two other jobs on the machine's two cores
 # (MPO's calibration runs took 28-30 minutes a job against its estimate of 1.06 h there), so about half that
 # on free cores; MPAC's jobs are the longest (about 1.5 x MPO's update time).
@@ -34,7 +35,7 @@ name: cpu_quadruped
 description: QuadrupedWalk-RWRL, the six methods (MPAC as recommended for the cartpole, and as the paper specifies it) x 5 seeds x 100k steps, 2 x 64, learning rate 3e-4; each job's final policy and its best evaluation within the budget
 tasks: [QuadrupedWalk-RWRL]
 methods: [mpo, crpo, dr, vdsafe, ramu, mpac_paper]
-seeds: [65, 66, 67, 68, 69]
+seeds: [73, 74, 75, 76, 77]
 n_timesteps: 100000
 
 shared:
