@@ -144,6 +144,14 @@ def test_recommended_options_are_the_chosen_candidate_and_the_next_tables_mpac()
         influence = {k: v for k, v in base.items() if k != "fixed_weights"}
         assert variant(protocol, "mpac_influence") == {**influence, "weighting": "influence"}, protocol
 
+    # the walker's table translates the recommendation to its components: the one that is dm_control's
+    # reward (the cartpole's `task`, last there) gets the weight and the looser KL bound
+    names = gym.make("WalkerWalk-RWRL").get_wrapper_attr("reward_names")
+    walker = variant("cpu_walker.yml", "mpac")
+    assert names[0] == "task" and walker.pop("fixed_weights") == [1.0, 0.0, 0.0]
+    assert walker.pop("component_kl_epsilons") == [0.1, 0.01, 0.01]
+    assert walker == {k: v for k, v in options.items() if k not in ("fixed_weights", "component_kl_epsilons")}
+
     model = MPAC("MlpPolicy", gym.make("CartpoleSwingup-RWRL"), **TINY, **options)
     assert model.safety == "lagrangian" and model.weighting == "fixed"
     assert model.lagrangian_pid == [0.3, 1.0e-4, 0.0] and model.e_step == "per_component"
