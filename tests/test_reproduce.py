@@ -480,7 +480,7 @@ def test_ray_backend_runs_the_jobs_on_a_local_ray_instance(tmp_path):
     # a new local instance with 1 CPU: one job at a time
     command = reproduce_command(protocol, "--backend", "ray", "--n-jobs", "1")
     # Ray starts its workers at niceness 15, so on a machine whose cores other work keeps busy the jobs
-    # barely run (measured: over 900 s beside two training runs, against about a minute on free cores)
+    # barely run (measured: over 900 s beside two training runs; 62 s beside them with niceness 0)
     env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
     env |= {"RAY_USAGE_STATS_ENABLED": "0", "RAY_worker_niceness": "0"}
     result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=HANG_S, env=env)
