@@ -141,8 +141,13 @@ def init_ray(address: str | None = None, num_cpus: int | None = None) -> Any:
         new one), or a new local instance when ``num_cpus`` is given
     :param num_cpus: CPUs of a new local instance (how many jobs run at a time there)
     :return: the ``ray`` module
+
+    A local instance started here runs its workers at normal priority (``RAY_worker_niceness=0`` unless
+    the environment sets it): Ray's default of niceness 15 starves the jobs on a machine whose cores other
+    work keeps busy (measured: two tiny jobs over 900 s beside two training runs, 62 s at niceness 0).
     """
     ray = import_ray()
+    os.environ.setdefault("RAY_worker_niceness", "0")  # read by the raylet that ray.init starts
     kwargs: dict[str, Any] = {"ignore_reinit_error": True}
     if num_cpus is not None and address in (None, "local"):
         if num_cpus < 1:

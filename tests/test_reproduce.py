@@ -474,15 +474,34 @@ def test_killed_mid_job_resumes_without_lost_or_duplicated_rows(tmp_path):
     assert "| MPAC (fixed weights) |" in result.stdout
 
 
+def test_a_local_ray_instance_runs_its_workers_at_normal_priority():
+    """Ray's default worker niceness (15) starves the jobs beside other work; init_ray's instance uses 0."""
+    ray = pytest.importorskip("ray")
+    from sb3_mpac.jobs import init_ray
+
+    names = ("RAY_ADDRESS", "RAY_worker_niceness", "RAY_USAGE_STATS_ENABLED")
+    saved = {k: os.environ.pop(k) for k in names if k in os.environ}
+    os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
+    try:
+        init_ray("local", num_cpus=1)
+        niceness = ray.get(ray.remote(num_cpus=1)(lambda: os.nice(0)).remote(), timeout=HANG_S)
+    finally:
+        ray.shutdown()
+        for k in names:
+            os.environ.pop(k, None)
+        os.environ.update(saved)
+    assert niceness == os.nice(0)  # the driver's own (0 unless the tests run niced)
+
+
 def test_ray_backend_runs_the_jobs_on_a_local_ray_instance(tmp_path):
     pytest.importorskip("ray")
     protocol = write_protocol(tmp_path / "tiny.yml")
     # a new local instance with 1 CPU: one job at a time
     command = reproduce_command(protocol, "--backend", "ray", "--n-jobs", "1")
-    # Ray starts its workers at niceness 15, so on a machine whose cores other work keeps busy the jobs
-    # barely run (measured: over 900 s beside two training runs; 62 s beside them with niceness 0)
-    env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
-    env |= {"RAY_USAGE_STATS_ENABLED": "0", "RAY_worker_niceness": "0"}
+    # no RAY_worker_niceness here: sb3_mpac.jobs.init_ray sets it for the instance it starts (Ray's own 15
+    # starved these jobs: over 900 s beside two training runs; 62 s beside them with niceness 0)
+    env = {k: v for k, v in os.environ.items() if k not in ("RAY_ADDRESS", "RAY_worker_niceness")}
+    env |= {"RAY_USAGE_STATS_ENABLED": "0"}
     result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=HANG_S, env=env)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "2 jobs finished now, 0 failed" in result.stdout and "| MPAC (fixed weights) |" in result.stdout

@@ -20,12 +20,15 @@ import torch as th
 import sb3_mpac  # noqa: F401  (registers the envs)
 from sb3_mpac import MPAC
 from sb3_mpac.common.snapshot import (
+    LOADED_SOURCE,
+    TRAINING_INDEPENDENT_SOURCES,
     SnapshotCallback,
     SnapshotError,
     _SnapshotPickler,
     load_snapshot,
     read_snapshot_header,
     save_snapshot,
+    source_hash,
 )
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -159,6 +162,27 @@ def test_a_snapshot_of_other_sources_is_refused(tmp_path, monkeypatch):
     monkeypatch.setattr("sb3_mpac.common.snapshot.LOADED_SOURCE", "0" * 64)
     with pytest.raises(SnapshotError, match=r"written by other sources of sb3_mpac .*restart the run"):
         load_snapshot(tmp_path / "s.pkl")
+
+
+def test_the_source_hash_follows_the_training_code_and_not_the_job_runner_or_the_report(tmp_path):
+    import shutil
+
+    package = ROOT / "sb3_mpac"
+    assert source_hash(package) == LOADED_SOURCE  # the package as this process loaded it
+    copy = tmp_path / "sb3_mpac"
+    shutil.copytree(package, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    assert source_hash(copy) == LOADED_SOURCE
+    assert all((copy / name).is_file() for name in TRAINING_INDEPENDENT_SOURCES)
+    for name in TRAINING_INDEPENDENT_SOURCES:  # run before or after training: editing them keeps snapshots
+        with open(copy / name, "a") as f:
+            f.write("\n# edited\n")
+    assert source_hash(copy) == LOADED_SOURCE
+    with open(copy / "mpac" / "mpac.py", "a") as f:  # the training code: a snapshot of it is refused
+        f.write("\n# edited\n")
+    edited = source_hash(copy)
+    assert edited != LOADED_SOURCE
+    (copy / "common" / "new_module.py").write_text("X = 1\n")  # a new module counts too
+    assert source_hash(copy) not in (edited, LOADED_SOURCE)
 
 
 def test_a_run_with_an_unpicklable_part_says_what_a_snapshot_needs(tmp_path):

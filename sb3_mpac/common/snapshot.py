@@ -26,7 +26,8 @@ Plain SB3 use::
 ``scripts/train.py --snapshot-freq N`` writes ``<run folder>/snapshot.pkl`` every N steps and
 ``scripts/train.py --resume <run folder>/snapshot.pkl`` finishes the run; ``scripts/reproduce.py``
 does both for its jobs. A snapshot resumes only under the code that wrote it (a hash of the
-package's sources is stored in it and compared on load).
+package's sources is stored in it and compared on load; the modules that run only before or after
+training, :data:`TRAINING_INDEPENDENT_SOURCES`, are left out of it).
 """
 
 from __future__ import annotations
@@ -57,11 +58,32 @@ class SnapshotError(RuntimeError):
     """A snapshot cannot be written (an object of the run does not pickle) or resumed here."""
 
 
-def source_hash() -> str:
-    """SHA-256 of the package's Python sources (relative paths and contents), in a stable order, now."""
-    root = Path(__file__).resolve().parents[1]
+#: the package's modules that a training run's trajectory does not depend on (the job runner, the protocol
+#: files' reader, the compute estimate, the report, the curves and the training-log parser: they run before
+#: or after training), left out of :func:`source_hash`, so that editing them keeps the snapshots of
+#: interrupted runs resumable
+TRAINING_INDEPENDENT_SOURCES = (
+    "jobs.py",
+    "protocol.py",
+    "estimate.py",
+    "evaluation/report.py",
+    "evaluation/curves.py",
+    "evaluation/train_log.py",
+)
+
+
+def source_hash(root: str | Path | None = None) -> str:
+    """
+    SHA-256 of the package's Python sources (relative paths and contents), in a stable order, now, except
+    :data:`TRAINING_INDEPENDENT_SOURCES`.
+
+    :param root: the package folder (default: this installed ``sb3_mpac``)
+    """
+    root = Path(__file__).resolve().parents[1] if root is None else Path(root)
     digest = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
+        if path.relative_to(root).as_posix() in TRAINING_INDEPENDENT_SOURCES:
+            continue
         digest.update(path.relative_to(root).as_posix().encode())
         digest.update(b"\0")
         digest.update(path.read_bytes())
