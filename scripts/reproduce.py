@@ -51,8 +51,9 @@ rather than mixing results; so are CSVs in ``episodes/`` of jobs the protocol do
 not have. Two runs on one results folder at a time are refused (a lock file).
 
 ``--methods LABEL ...`` and ``--seeds S ...`` run a part of the protocol (those methods' jobs on those
-seeds, in the order of the labels; by default a run goes seed by seed); the report waits until every
-job of the protocol has finished.
+seeds, in the order of the labels; by default a run goes seed by seed, and jobs whose interrupted
+training resumes from a snapshot go first); the report waits until every job of the protocol has
+finished.
 
 ``--dry-run`` prints the jobs (and which are finished) and a compute estimate: updates per job
 (from ``n_timesteps``, ``learning_starts``, ``train_freq``, ``gradient_steps``) divided by the
@@ -581,6 +582,20 @@ def _snapshot_to_resume(job: ProtocolJob, files: JobFiles) -> tuple[Path | None,
     return found[0], None
 
 
+def resume_first(
+    todo: list[ProtocolJob], files: dict[str, JobFiles]
+) -> tuple[list[ProtocolJob], list[ProtocolJob]]:
+    """
+    The jobs to run, those whose interrupted training can resume from a snapshot first (each group in its
+    given order): partly trained jobs finish before new ones start, so a run stopped again keeps more
+    finished results and fewer snapshots (each holds its replay buffer).
+
+    :return: ``(the jobs in that order, the resumable ones)``
+    """
+    resumable = [job for job in todo if _snapshot_to_resume(job, files[job.key])[0] is not None]
+    return resumable + [job for job in todo if job not in resumable], resumable
+
+
 def _saved_steps(model_zip: str) -> int | None:
     """The step count a saved model's ``data`` records (``None`` if unreadable)."""
     try:
@@ -863,10 +878,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with _locked(out):
             Path(out / "protocol.yml").write_text(Path(args.protocol).read_text())
-            todo = [job for job in selected if status[job.key] != "done"]
+            todo, resumable = resume_first([job for job in selected if status[job.key] != "done"], files)
             for job in selected:
                 if status[job.key] == "done":
                     print(f"[skip] {job.name}: finished already")
+            for job in resumable:
+                print(f"[resume first] {job.name}: its interrupted training goes on from its snapshot")
             if len(selected) < len(jobs):
                 n_sel = len(selected)
                 print(f"Selected {n_sel} of the {len(jobs)} jobs (--methods/--seeds), {len(todo)} to run")

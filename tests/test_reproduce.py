@@ -760,6 +760,36 @@ def test_a_snapshot_resumes_only_with_the_settings_zoo_entry_and_versions_it_sta
     assert reproduce._saved_steps(str(tmp_path / "none.zip")) is None
 
 
+def test_jobs_with_a_resumable_snapshot_run_before_new_ones(tmp_path):
+    import pickle
+
+    from sb3_mpac.common.snapshot import LOADED_SOURCE, SNAPSHOT_FORMAT
+
+    reproduce = load_script("reproduce")
+    jobs = load_protocol(write_protocol(tmp_path / "tiny.yml")).jobs()
+    files = {job.key: reproduce.JobFiles.of(job, tmp_path / "res", tmp_path / "logs") for job in jobs}
+    assert reproduce.resume_first(jobs, files) == (jobs, [])  # nothing interrupted: the protocol's order
+    first, second = jobs
+    train_dir = files[second.key].train_dir
+    snapshot = train_dir / second.algo / f"{second.env_id}_1" / "snapshot.pkl"
+    snapshot.parent.mkdir(parents=True)
+    header = {
+        "format": SNAPSHOT_FORMAT,
+        "num_timesteps": 100,
+        "total_timesteps": 200,
+        "source": LOADED_SOURCE,
+    }
+    snapshot.write_bytes(pickle.dumps(header))
+    started = {"train": second.train_settings(), "zoo_hyperparams": second.zoo_hyperparams()}
+    (train_dir / reproduce.STARTED_MARKER).write_text(
+        json.dumps({**started, "versions": reproduce._versions()})
+    )
+    assert reproduce.resume_first(jobs, files) == ([second, first], [second])
+    # a snapshot that would not resume (other package sources) does not move its job
+    snapshot.write_bytes(pickle.dumps({**header, "source": "0" * 64}))
+    assert reproduce.resume_first(jobs, files) == (jobs, [])
+
+
 def test_best_feasible_adds_the_selected_model_rows_beside_the_final_ones(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     reproduce = load_script("reproduce")
