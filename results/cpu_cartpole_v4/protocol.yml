@@ -28,6 +28,17 @@
 #      its robust targets (`mpac_nonrobust`), its risk-averse cost critic (`mpac_cost_expectation`), and the
 #      policy step on the task component against the paper's influence weights (`mpac_influence`).
 # If 1 or 2 fails, the results page says so with the numbers, beside the paper's row and `mpac_paper`.
+#
+# How target 3 is read (written 2026-12-24, after MPAC's and CRPO's jobs and before any ablation job ran),
+# each ablation against `mpac` on the same seeds 73-75 (final rows: mean nominal return 771.8; nominal cost
+# 0 / 0 / 0; 97.4% of the grid's episodes within budget):
+#   - the part removed carries return if the ablation's mean nominal return is >= 20% lower (below 617.4) or
+#     any of its seeds ends at the rest (nominal return < 50);
+#   - it carries safety if the ablation's grid safety is >= 5 points lower (below 92.4%) or its nominal cost
+#     is over 100 on any seed;
+#   - otherwise the part is not needed for what MPAC earns on these seeds; differences smaller than these are
+#     reported as no difference (three seeds cannot tell them apart). An ablation that earns >= 20% more is
+#     reported as such, with the question it raises.
 name: cpu_cartpole_v4
 description: CartpoleSwingup-RWRL (MPAC as recommended after candidate 7), the six methods (MPAC as recommended, and as the paper specifies it) x 5 seeds x 100k steps, 2 x 64, learning rate 1e-3, three ablations; each job's final policy and its best evaluation within the budget
 tasks: [CartpoleSwingup-RWRL]
