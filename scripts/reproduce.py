@@ -39,7 +39,10 @@ What the results folder ``-o`` (default ``results/<protocol name>``) holds, smal
     report/                                        table1.md, table1.csv, ranks.csv, nominal.csv,
                                                    paper_comparison.md, report.md, fig*.png
     training_curves.csv, training_curves.png       the evaluations made during training (when the
-                                                   protocol's eval_freq > 0; scripts/training_curves.py)
+                                                   protocol's eval_freq > 0; scripts/training_curves.py,
+                                                   run as each job finishes and after the report)
+    training_curves_missing.csv                    finished jobs whose evaluations are nowhere (their
+                                                   run folder was lost before they were gathered)
     training_diagnostics.csv, .png                 what the training logged (train/cost_mode_fraction,
                                                    train/phi_*, ...), from the job logs (verbose 1)
 
@@ -86,7 +89,7 @@ import sys
 import time
 import traceback
 import zipfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -661,6 +664,32 @@ def process_job(
     )
 
 
+def curves_as_jobs_end(
+    protocol_path: str, protocol: Protocol, out: Path, logs: Path
+) -> Callable[[ProcessJob, int, float], None]:
+    """
+    What the parent does as each job ends: the line :func:`~sb3_mpac.jobs.announce` prints, and, when the
+    job finished and the protocol evaluates during training, ``scripts/training_curves.py`` on the results
+    folder, so that ``training_curves.csv`` and ``training_diagnostics.csv`` hold each finished job's rows
+    from the moment it ends (the run folders and job logs they come from are not committed: a machine
+    lost before the end of a protocol would lose them).
+    """
+    from sb3_mpac.jobs import announce
+
+    def on_done(job: ProcessJob, rc: int, seconds: float) -> None:
+        announce(job, rc, seconds)
+        if rc != 0 or protocol.training["eval_freq"] <= 0:
+            return
+        argv = [protocol_path, "-o", str(out), "-f", str(logs)]
+        try:
+            if load_script(SCRIPTS / "training_curves.py").main(argv):
+                print(f"warning: training_curves.py {shlex.join(argv)} failed (the job's rows are kept)")
+        except Exception:  # the job's rows are committed; the curves can be gathered again later
+            print(f"warning: training_curves.py {shlex.join(argv)} raised:\n{traceback.format_exc()}")
+
+    return on_done
+
+
 def report_command(protocol: Protocol, out: Path) -> list[str]:
     """The ``scripts/report.py`` command that writes the report of a results folder."""
     r = protocol.report
@@ -892,8 +921,11 @@ def main(argv: list[str] | None = None) -> int:
             if args.backend == "ray" and processes:
                 ray = init_ray(args.address, num_cpus=args.n_jobs if args.address is None else None)
                 started_ray = True
+            on_done = curves_as_jobs_end(args.protocol, protocol, out, logs)
             try:
-                codes = run_jobs(processes, args.backend, args.n_jobs, gpus_per_job=args.gpus_per_job)
+                codes = run_jobs(
+                    processes, args.backend, args.n_jobs, on_done=on_done, gpus_per_job=args.gpus_per_job
+                )
             finally:
                 if started_ray:
                     ray.shutdown()

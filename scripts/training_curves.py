@@ -10,7 +10,10 @@ of its Zoo run under ``-f/--log-folder`` (default ``logs/reproduce/<protocol nam
 and cost of the evaluation episodes) and ``<out>/training_curves.png`` (return and cost against the
 training steps, one panel per method, one line per seed). Rows already in ``training_curves.csv`` for
 jobs whose run folder is not on this machine (results continued on another one) are kept, not lost;
-a finished job with neither is listed. See :mod:`sb3_mpac.evaluation.curves`.
+a finished job with neither is listed, and written to ``<out>/training_curves_missing.csv`` (label, env,
+seed; the file is removed when every finished job has its rows). ``reproduce.py`` runs this script as
+each job finishes, so the rows are there before the run folder can be lost. See
+:mod:`sb3_mpac.evaluation.curves`.
 
 From the same jobs' logs (``<log folder>/job_logs/<job>.log``, the SB3 tables their training printed) it
 writes ``<out>/training_diagnostics.csv`` (label, env, seed, timesteps, key, value for the keys in
@@ -41,6 +44,7 @@ from sb3_mpac.protocol import ProtocolJob, load_protocol
 
 CSV_NAME, PNG_NAME = "training_curves.csv", "training_curves.png"
 DIAGNOSTICS_CSV, DIAGNOSTICS_PNG = "training_diagnostics.csv", "training_diagnostics.png"
+MISSING_CSV, MISSING_COLUMNS = "training_curves_missing.csv", ("label", "env", "seed")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -85,6 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{len(curves)} of {len(finished)} finished jobs -> {out / CSV_NAME}, {out / PNG_NAME}")
     for job in missing:
         print(f"note: {job.name}: finished, but no evaluations.npz under {logs} and no rows in {CSV_NAME}")
+    write_missing(missing, out / MISSING_CSV)
     return write_diagnostics(finished, out, logs)
 
 
@@ -124,6 +129,19 @@ def write_diagnostics(finished: list[ProtocolJob], out: Path, logs: Path) -> int
             f"{logs / 'job_logs'} and no rows in {DIAGNOSTICS_CSV}"
         )
     return 0
+
+
+def write_missing(missing: list[ProtocolJob], path: Path) -> None:
+    """
+    ``training_curves_missing.csv``: the finished jobs whose training evaluations are nowhere (label, env,
+    seed), so that a results folder says which curves it lacks; removed when there is none.
+    """
+    if not missing:
+        path.unlink(missing_ok=True)
+        return
+    rows = pd.DataFrame([(job.label, job.env_id, job.seed) for job in missing], columns=MISSING_COLUMNS)
+    rows.to_csv(path, index=False)
+    print(f"{len(missing)} finished jobs without training evaluations -> {path}")
 
 
 def read_rows(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:

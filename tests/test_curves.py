@@ -80,6 +80,16 @@ def test_rows_of_jobs_whose_run_folder_is_elsewhere_are_kept_and_a_job_with_neit
     printed = capsys.readouterr().out
     assert "3 of 4 finished jobs" in printed
     assert "note: mpac_fixed/CartpoleSwingup-RWRL/seed 1: finished, but no evaluations.npz" in printed
+    # ... and written down beside the curves, so that the results folder says which curves it lacks
+    missing = pd.read_csv(out / "training_curves_missing.csv")
+    assert missing.values.tolist() == [["mpac_fixed", ENV, 1]]
+    # once its evaluations are back (the run folder found again), the list goes
+    run = logs / "mpac_fixed_CartpoleSwingup-RWRL_seed1" / "mpac" / f"{ENV}_1"
+    run.mkdir(parents=True)
+    np.savez(run / "evaluations.npz", timesteps=np.array([100]), results=np.array([[1.0, 3.0]]))
+    assert curves_script.main(argv) == 0
+    assert not (out / "training_curves_missing.csv").exists()
+    assert "4 of 4 finished jobs" in capsys.readouterr().out
 
 
 def test_ambiguous_or_absent_evaluations_are_refused_and_missing_costs_are_nan(folders, capsys):

@@ -348,6 +348,12 @@ def test_two_job_protocol_end_to_end_rerun_and_refusals(tmp_path, capsys, monkey
     assert "1 jobs of the protocol were not selected and are still to run; no report yet." in out
     assert sorted(p.name for p in (tmp_path / "res" / "episodes").glob("*.csv")) == [f"{KEYS[1]}.csv"]
     assert not (tmp_path / "res" / "report").exists()
+    # its training curve and diagnostics are gathered as it ends, before the report (the run folders and
+    # job logs they come from are not committed)
+    early = __import__("pandas").read_csv(tmp_path / "res" / "training_curves.csv")
+    assert set(zip(early.label, early.seed, strict=True)) == {("mpac_fixed", 0)}
+    early = __import__("pandas").read_csv(tmp_path / "res" / "training_diagnostics.csv")
+    assert set(early.label) == {"mpac_fixed"}
     assert reproduce.main(argv) == 0  # the rest, then the report
     out = capsys.readouterr().out
     assert "2 jobs, 1 finished, 1 to run" in out and "1 jobs finished now, 0 failed, 1 finished before" in out
@@ -579,9 +585,14 @@ def test_committed_training_curves_cover_exactly_the_committed_jobs(results):
 
     curves = pd.read_csv(results / "training_curves.csv")
     protocol = load_protocol(results / "protocol.yml")
-    expected = job_keys(curves)
+    # finished jobs whose run folders were lost before their curves were gathered are listed instead
+    lost = results / "training_curves_missing.csv"
+    missing = pd.read_csv(lost) if lost.is_file() else curves.iloc[:0]
+    assert not job_keys(curves) & job_keys(missing)
+    trained = pd.concat([curves[["label", "env", "seed"]], missing[["label", "env", "seed"]]])
+    expected = job_keys(trained)
     if protocol.evaluation.get("best_feasible"):  # each trained job's selected model has its own rows
-        keys = curves[["label", "env", "seed"]].drop_duplicates().itertuples(index=False)
+        keys = trained.drop_duplicates().itertuples(index=False)
         expected |= {f"{label}{SELECTED_SUFFIX}_{env}_seed{seed}" for label, env, seed in keys}
     assert expected == {p.stem for p in (results / "episodes").glob("*.csv")}
     steps = protocol.training["eval_freq"] * np.arange(
