@@ -10,9 +10,10 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from script_loader import load_script
 
-from sb3_mpac.evaluation.curves import job_evaluations
+from sb3_mpac.evaluation.curves import job_evaluations, method_panels, save_with_legend
 from sb3_mpac.protocol import load_protocol
 
 ENV = "CartpoleSwingup-RWRL"
@@ -118,3 +119,17 @@ def test_ambiguous_or_absent_evaluations_are_refused_and_missing_costs_are_nan(f
     (empty / "episodes").mkdir(parents=True)
     assert curves_script.main([str(protocol), "-o", str(empty), "-f", str(logs)]) == 2
     assert "no finished job" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("n_methods", [1, 2, 5])
+def test_the_figure_title_fits_above_the_panels_and_clear_of_the_legend(n_methods, tmp_path):
+    plt, fig, panels = method_panels([f"m{i}" for i in range(n_methods)], 2, 2.2, columns=5)
+    (line,) = panels[0][0].plot([0, 1], [0, 1])
+    title = "CartpoleSwingup-RWRL: evaluations during training (nominal env, mean over episodes)"
+    save_with_legend(plt, fig, [line], ["seed 0"], title, tmp_path / "f.png")
+    suptitle, legend = fig._suptitle, fig.legends[0]
+    renderer = FigureCanvasAgg(fig).get_renderer()  # the figure is closed once saved
+    box, legend_box = suptitle.get_window_extent(renderer), legend.get_window_extent(renderer)
+    assert suptitle.get_text().replace("\n", " ") == title
+    assert box.x0 >= 0 and box.x1 <= fig.bbox.x1, "the title runs off the figure"
+    assert box.x1 <= legend_box.x0 or box.y1 <= legend_box.y0, "the title runs under the legend"

@@ -10,6 +10,7 @@ seed), so that *how* each method got to its final policy is part of the committe
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,8 @@ from sb3_mpac.evaluation.report import CSV_FLOAT_FORMAT, _plt, display_name, ord
 from sb3_mpac.protocol import ProtocolJob
 
 CURVE_COLUMNS = ("label", "env", "seed", "timesteps", "return", "cost", "episodes")
+LEGEND_WIDTH_IN = 1.3  # the strip at the figure's right that holds the legend
+TITLE_CHARS_PER_INCH = 12  # a 10-point title's characters per inch of width, with some margin
 
 
 def job_evaluations(job: ProtocolJob, train_dir: str | Path) -> pd.DataFrame:
@@ -88,10 +91,16 @@ def method_panels(methods: list[str], rows_per_method: int, panel_height: float,
 
 
 def save_with_legend(plt, fig, handles: list, labels: list[str], title: str, path: str | Path) -> None:
-    """The legend at the figure's right, the title on top; saved at 110 dpi and closed."""
+    """
+    The legend in the strip at the figure's right, the title on top of the panels (wrapped to their
+    width, so that a figure of one or two methods does not cut it or run it under the legend); saved at
+    110 dpi and closed.
+    """
+    panels_share = 1 - LEGEND_WIDTH_IN / fig.get_figwidth()
+    chars = max(20, int(panels_share * fig.get_figwidth() * TITLE_CHARS_PER_INCH))
     fig.legend(handles, labels, loc="upper right", fontsize=8)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1 - 1.3 / fig.get_figwidth(), 1))
+    fig.suptitle(textwrap.fill(title, chars), fontsize=10, x=panels_share / 2)
+    fig.tight_layout(rect=(0, 0, panels_share, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
