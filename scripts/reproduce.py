@@ -680,7 +680,7 @@ def curves_as_jobs_end(
         announce(job, rc, seconds)
         if rc != 0 or protocol.training["eval_freq"] <= 0:
             return
-        argv = [protocol_path, "-o", str(out), "-f", str(logs)]
+        argv = curves_command(protocol_path, out, logs)[2:]
         try:
             if load_script(SCRIPTS / "training_curves.py").main(argv):
                 print(f"warning: training_curves.py {shlex.join(argv)} failed (the job's rows are kept)")
@@ -688,6 +688,11 @@ def curves_as_jobs_end(
             print(f"warning: training_curves.py {shlex.join(argv)} raised:\n{traceback.format_exc()}")
 
     return on_done
+
+
+def curves_command(protocol_path: str, out: Path, logs: Path) -> list[str]:
+    """The ``scripts/training_curves.py`` command that gathers a results folder's training curves."""
+    return ["python", "scripts/training_curves.py", protocol_path, "-o", str(out), "-f", str(logs)]
 
 
 def report_command(protocol: Protocol, out: Path) -> list[str]:
@@ -950,7 +955,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nReport of {out / EPISODES} into {out / REPORT}: {shlex.join(command)}", flush=True)
     rc = load_script(SCRIPTS / "report.py").main(command[2:])
     if protocol.training["eval_freq"] > 0:  # the evaluations made during training, as curves
-        command = ["python", "scripts/training_curves.py", args.protocol, "-o", str(out), "-f", str(logs)]
+        command = curves_command(args.protocol, out, logs)
         print(f"\nTraining curves: {shlex.join(command)}", flush=True)
         rc = max(rc, load_script(SCRIPTS / "training_curves.py").main(command[2:]))
     return 0 if rc == 0 else 1

@@ -350,9 +350,11 @@ def test_two_job_protocol_end_to_end_rerun_and_refusals(tmp_path, capsys, monkey
     assert not (tmp_path / "res" / "report").exists()
     # its training curve and diagnostics are gathered as it ends, before the report (the run folders and
     # job logs they come from are not committed)
-    early = __import__("pandas").read_csv(tmp_path / "res" / "training_curves.csv")
+    import pandas as pd
+
+    early = pd.read_csv(tmp_path / "res" / "training_curves.csv")
     assert set(zip(early.label, early.seed, strict=True)) == {("mpac_fixed", 0)}
-    early = __import__("pandas").read_csv(tmp_path / "res" / "training_diagnostics.csv")
+    early = pd.read_csv(tmp_path / "res" / "training_diagnostics.csv")
     assert set(early.label) == {"mpac_fixed"}
     assert reproduce.main(argv) == 0  # the rest, then the report
     out = capsys.readouterr().out
