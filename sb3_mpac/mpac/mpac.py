@@ -1,20 +1,15 @@
 """Multi-Perspective Actor-Critic (MPAC) as a Stable-Baselines3 off-policy algorithm."""
 
-import time
-import warnings
 from collections import deque
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
-import stable_baselines3
 import torch as th
-from gymnasium import spaces
 from stable_baselines3.common.callbacks import ProgressBarCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule, TrainFreq
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import safe_mean
 from torch.autograd.profiler import record_function
 
@@ -24,10 +19,6 @@ from sb3_mpac.common.arguments import (
     checked_keywords,
     keyword_names,
     per_component,
-    require_bool,
-    require_choice,
-    require_int,
-    require_number,
 )
 from sb3_mpac.common.buffers import (
     IncompatibleBufferError,
@@ -35,7 +26,7 @@ from sb3_mpac.common.buffers import (
     MultiObjectiveReplayBufferSamples,
 )
 from sb3_mpac.common.graphs import CapturedStep
-from sb3_mpac.common.guard import DivergenceError, divergence_verdict, target_bounds
+from sb3_mpac.common.guard import divergence_verdict, target_bounds
 from sb3_mpac.common.influence import composite_q, fixed_weights, influence_weights, per_head_action_grads
 from sb3_mpac.common.mpo import (
     action_penalty,
@@ -49,7 +40,7 @@ from sb3_mpac.common.mpo import (
     mstep_nll,
     solve_temperatures,
 )
-from sb3_mpac.common.risk import parse_risk, risk_aggregate, risk_weights
+from sb3_mpac.common.risk import risk_aggregate, risk_weights
 from sb3_mpac.common.safety import (
     PID_MULTIPLIER,
     crpo_use_cost,
@@ -62,68 +53,26 @@ from sb3_mpac.common.safety import (
     pid_multiplier,
     safe_objective,
 )
+from sb3_mpac.common.train_watch import BlockProgress
 from sb3_mpac.common.uncertainty import check_epsilon, perturb_next_states
 from sb3_mpac.common.value_scale import ValueScale, discounted_returns
+from sb3_mpac.mpac.arguments import (
+    check_action_space,
+    check_hyperparameters,
+    check_saved_model,
+    resolve_components,
+)
+from sb3_mpac.mpac.data_checks import (
+    check_declared_ranges,
+    checked_ranges,
+    declared_ranges,
+    divergence_error,
+    warn_missing_info,
+    warn_norm_reward,
+)
 from sb3_mpac.mpac.policies import EnsembleCritic, GaussianActor, MlpPolicy, MPACPolicy
 
 SelfMPAC = TypeVar("SelfMPAC", bound="MPAC")
-
-#: Where this package and SB3 live: warnings point at the first frame outside them (the user's code)
-_LIBRARY_DIRS = (
-    str(Path(__file__).resolve().parents[1]),
-    str(Path(stable_baselines3.__file__).resolve().parent),
-)
-
-
-def _user_stacklevel() -> int:
-    """The ``stacklevel`` of a warning that points at the first caller outside sb3_mpac and SB3."""
-    import inspect
-
-    frame, level = inspect.currentframe(), 1
-    while frame is not None and frame.f_code.co_filename.startswith(_LIBRARY_DIRS):
-        frame, level = frame.f_back, level + 1
-    return max(level - 1, 1)
-
-
-SAFETY_MODES = ("crpo", "lagrangian", None)
-WEIGHTINGS = ("influence", "fixed")
-E_STEPS = ("composite", "per_component")
-CONSTRAINT_STATES = ("replay", "recent", "episodes")
-#: How the cost enters the per-component E-steps under the Lagrangian (``cost_e_step``)
-COST_E_STEPS = ("mixture", "penalty", "hinge")
-#: The next action of the cost head's TD target (``cost_target_action``)
-COST_TARGET_ACTIONS = ("sampled", "mean")
-
-
-class _BlockProgress:
-    """
-    Progress inside one block of updates (``train_freq=3000`` and one update per step: minutes without
-    an env step): the SB3 progress bar's postfix moves, and with ``verbose >= 1`` a line is printed,
-    both at most every ``MPAC.progress_interval_s`` seconds.
-    """
-
-    def __init__(self, model: "MPAC", n_updates: int):
-        self.model, self.total, self.done = model, n_updates, 0
-        self.start = self.last = time.monotonic()
-        self.pbar = getattr(model._progress_bar, "pbar", None)
-
-    def step(self) -> None:
-        self.done += 1
-        now = time.monotonic()
-        if now - self.last < self.model.progress_interval_s or self.done == self.total:
-            return
-        self.last = now
-        rate = self.done / (now - self.start)
-        text = f"update {self.done}/{self.total} of this block ({rate:.1f}/s)"
-        if self.pbar is not None:
-            self.pbar.set_postfix_str(text)
-            self.pbar.refresh()
-        if self.model.verbose >= 1:
-            print(f"{text}, {self.model._n_updates} updates in all", flush=True)
-
-    def close(self) -> None:
-        if self.pbar is not None and self.last != self.start:
-            self.pbar.set_postfix_str("")
 
 
 class UpdateNoise(NamedTuple):
@@ -142,48 +91,6 @@ class UpdateNoise(NamedTuple):
     #: States drawn from the newest transitions where the constraint is estimated
     #: (``constraint_states="recent"``), ``(B, d)``; ``(0, d)`` when it is estimated on the batch
     constraint_obs: th.Tensor
-
-
-def check_saved_model(path: Any, expected: str) -> None:
-    """
-    Raise a ``ValueError`` unless ``path`` (a path or file object, ``.zip`` optional as in SB3) is a
-    complete model zip written by the sb3_mpac class named ``expected``.
-    """
-    import io
-    import json
-    import zipfile
-
-    if isinstance(path, str | Path) and not Path(path).exists() and Path(f"{path}.zip").exists():
-        path = f"{path}.zip"
-    if not isinstance(path, str | Path | io.BufferedIOBase):
-        return  # other file-like objects: SB3 reports what it finds
-    if isinstance(path, str | Path) and not Path(path).exists():
-        return  # SB3 names the missing file
-    what = f"{path!s}"
-    try:
-        with zipfile.ZipFile(path) as archive:
-            data = json.loads(archive.read("data"))
-    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError) as error:
-        raise ValueError(
-            f"{what} is not a complete model zip ({error}); {expected}.load expects a file written by "
-            "model.save() (a truncated or partly copied file gives this too)"
-        ) from error
-    finally:
-        if isinstance(path, io.BufferedIOBase):
-            path.seek(0)
-    saved = data.get("algorithm_name")
-    policy_module = data.get("policy_class", {}).get("__module__", "?")
-    if saved is None and not str(policy_module).startswith("sb3_mpac"):
-        raise ValueError(
-            f"{what} holds a model of another library or algorithm (its policy comes from "
-            f"{policy_module}), not an sb3_mpac model; {expected}.load cannot read it: load it with "
-            "the class that saved it (e.g. stable_baselines3.SAC.load)"
-        )
-    if saved is not None and saved != expected:
-        raise ValueError(
-            f"{what} holds an sb3_mpac {saved} model, not one of class {expected}: load it with {saved}.load "
-            f"(the classes differ in their defaults, e.g. safety, robust targets and weights)"
-        )
 
 
 class MPAC(OffPolicyAlgorithm):
@@ -597,167 +504,12 @@ class MPAC(OffPolicyAlgorithm):
         # Resolved at construction when an env is given; restored from the zip on load
         self.component_risks: list[str] | None = None
         self.component_names: list[str] | None = None
-        self._check_arguments()
+        check_hyperparameters(self)
         if self.env is not None:
-            self._check_action_space()
-            self.component_risks, self.component_names = self._resolve_components()
+            check_action_space(self)
+            self.component_risks, self.component_names = resolve_components(self)
         if _init_setup_model:
             self._setup_model()
-
-    def _check_arguments(self) -> None:
-        """Check every hyperparameter's type and range before anything is built (names: ``__init__``)."""
-        if not callable(self.learning_rate):  # 0 is allowed: evaluation loads a model with it
-            require_number("learning_rate", self.learning_rate, low_open=False)
-        require_int("buffer_size", self.buffer_size)
-        require_int("learning_starts", self.learning_starts, minimum=0)
-        require_int("batch_size", self.batch_size)
-        require_number("tau", self.tau, 0.0, 1.0)
-        require_number("gamma", self.gamma, 0.0, 1.0, high_open=True)
-        freq = self.train_freq
-        if isinstance(freq, TrainFreq):  # converted already (a loaded model)
-            pass
-        elif isinstance(freq, tuple | list) and len(freq) == 2:
-            require_int("train_freq[0]", freq[0])
-            require_choice("train_freq[1]", freq[1], ("step", "episode"))
-        else:
-            require_int("train_freq (or a pair like (1, 'episode'))", freq)
-        require_int("gradient_steps", self.gradient_steps, minimum=0, also=(-1,))
-        for name in ("n_critics", "n_perturbations", "n_action_samples", "target_action_samples"):
-            require_int(name, getattr(self, name))
-        ints = ("target_update_interval", "influence_iters", "cost_horizon", "constraint_window")
-        for name in (*ints, "constraint_episodes"):
-            require_int(name, getattr(self, name))
-        if self.constraint_states == "episodes" and self.constraint_episodes > self._stats_window_size:
-            raise HyperparameterError(
-                f"constraint_episodes={self.constraint_episodes} is more than the {self._stats_window_size} "
-                "episodes kept (stats_window_size): raise stats_window_size or lower constraint_episodes"
-            )
-        if self.actor_target_update_interval is not None:
-            require_int("actor_target_update_interval", self.actor_target_update_interval)
-        require_int("verbose", self.verbose, minimum=0)
-        if self.seed is not None:
-            require_int("seed", self.seed, minimum=0)
-        for name in ("kl_epsilon", "action_penalty_epsilon", "kl_mean_epsilon", "kl_std_epsilon"):
-            require_number(name, getattr(self, name))
-        for name in ("dual_lr", "influence_tau", "lagrangian_lr"):
-            require_number(name, getattr(self, name))
-        for name in ("init_dual_kl_mean", "init_dual_kl_std", "init_temperature"):
-            require_number(name, getattr(self, name))
-        for name in ("max_grad_norm", "critic_max_grad_norm"):
-            if getattr(self, name) is not None:
-                require_number(name, getattr(self, name))
-        if self.q_bound_tolerance is not None:
-            require_number("q_bound_tolerance", self.q_bound_tolerance, low_open=False)
-        bools = ("shared_target_noise", "clip_critic_actions", "kl_per_dim_total", "normalize_values")
-        for name in (*bools, "influence_normalize", "use_vector_reward", "robust", "clip_td_targets"):
-            require_bool(name, getattr(self, name))
-        require_bool("cuda_graph", self.cuda_graph)
-        require_bool("optimize_memory_usage", self.optimize_memory_usage)
-        require_number("cost_limit", self.cost_limit, low_open=False)
-        if not isinstance(self.perturbation_epsilon, th.Tensor):
-            require_number("perturbation_epsilon", self.perturbation_epsilon, low_open=False)
-        eps_c = self.cost_perturbation_epsilon
-        if eps_c is not None and not isinstance(eps_c, th.Tensor):
-            require_number("cost_perturbation_epsilon", eps_c, low_open=False)
-        require_choice("e_step_critic", self.e_step_critic, ("target", "online"))
-        require_choice("td_policy", self.td_policy, ("target", "online"))
-        require_choice("cost_target_action", self.cost_target_action, COST_TARGET_ACTIONS)
-        require_choice("safety", self.safety, SAFETY_MODES)
-        require_choice("e_step", self.e_step, E_STEPS)
-        require_choice("weighting", self.weighting, WEIGHTINGS)
-        require_choice("constraint_states", self.constraint_states, CONSTRAINT_STATES)
-        require_choice("cost_e_step", self.cost_e_step, COST_E_STEPS)
-        if self.lagrangian_pid is not None:
-            gains = self.lagrangian_pid
-            if not isinstance(gains, list | tuple) or len(gains) != 3:
-                raise HyperparameterError(
-                    f"lagrangian_pid must be three gains (K_P, K_I, K_D), got {gains!r}"
-                )
-            for gain_name, gain in zip(("K_P", "K_I", "K_D"), gains, strict=True):
-                require_number(f"lagrangian_pid {gain_name}", gain, low_open=False)
-            if self.safety != "lagrangian":
-                raise HyperparameterError(
-                    f"lagrangian_pid={gains!r} needs safety='lagrangian', got safety={self.safety!r}"
-                )
-        require_number("lagrange_multiplier_min", self.lagrange_multiplier_min, low_open=False)
-        if self.lagrange_multiplier_min > 0 and self.safety != "lagrangian":
-            raise HyperparameterError(
-                f"lagrange_multiplier_min={self.lagrange_multiplier_min!r} is a floor on the Lagrange "
-                f"multiplier: it needs safety='lagrangian', got safety={self.safety!r}"
-            )
-        if self.lagrangian_pid_clip is not None:
-            require_number("lagrangian_pid_clip", self.lagrangian_pid_clip)
-            if self.lagrangian_pid is None:
-                raise HyperparameterError(
-                    f"lagrangian_pid_clip={self.lagrangian_pid_clip!r} clips the PID integral: it needs "
-                    "lagrangian_pid (K_P, K_I, K_D)"
-                )
-        if self.cost_e_step != "mixture" and (self.e_step != "per_component" or self.safety != "lagrangian"):
-            raise HyperparameterError(
-                f"cost_e_step={self.cost_e_step!r} needs e_step='per_component' and safety='lagrangian', "
-                f"got e_step={self.e_step!r}, safety={self.safety!r}"
-            )
-        if self.component_kl_epsilons is not None and self.e_step != "per_component":
-            raise HyperparameterError(
-                f"component_kl_epsilons={self.component_kl_epsilons!r} needs e_step='per_component', "
-                f"got {self.e_step!r}"
-            )
-        if self.fixed_weights is not None and self.weighting != "fixed":
-            raise HyperparameterError(
-                f"fixed_weights={self.fixed_weights!r} needs weighting='fixed', got {self.weighting!r}"
-            )
-        parse_risk(self.cost_risk)
-        # The budget conversion validates cost_limit, cost_horizon and gamma together
-        discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
-
-    def _check_action_space(self) -> None:
-        space, name = self.action_space, type(self).__name__
-        if not isinstance(space, spaces.Box):
-            raise ValueError(f"{name} supports only Box (continuous) action spaces, got {space}")
-        if not (np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high))):
-            raise ValueError(f"{name} needs finite action bounds, got low={space.low} high={space.high}")
-
-    def _env_attr(self, name: str) -> Any:
-        try:
-            return self.env.get_attr(name, indices=[0])[0]  # type: ignore[union-attr]
-        except AttributeError:
-            return None
-
-    def _resolve_components(self) -> tuple[list[str], list[str]]:
-        """One risk spec and one name per reward component (see ``reward_risks``)."""
-        risks = self.reward_risks
-        if not self.use_vector_reward:
-            names = ["reward"]
-            env_m = 1
-            if risks is None:
-                risks = ["expectation"]
-        else:
-            env_risks, env_names = self._env_attr("reward_risks"), self._env_attr("reward_names")
-            known = env_risks if env_risks is not None else env_names
-            env_m = len(known) if known is not None else None
-            if risks is None:
-                risks = list(env_risks) if env_risks is not None else ["expectation"] * (env_m or 1)
-            names = list(env_names) if env_names is not None else None
-        if isinstance(risks, str):
-            risks = [risks] * (env_m or 1)
-        if isinstance(risks, tuple | list):
-            risks = list(risks)
-        else:
-            raise ValueError(
-                f"reward_risks must be None, a risk spec string or a list of specs, got {risks!r}"
-            )
-        if len(risks) == 0:
-            raise ValueError("reward_risks must not be empty: give one risk spec per reward component")
-        if env_m is not None and len(risks) != env_m:
-            what = "the scalar reward (use_vector_reward=False)" if not self.use_vector_reward else "the env"
-            raise ValueError(
-                f"reward_risks has {len(risks)} entries ({risks!r}) but {what} has {env_m} reward components"
-            )
-        for spec in risks:
-            parse_risk(spec)
-        if names is None or len(names) != len(risks):
-            names = ["reward"] if len(risks) == 1 else [f"r{i}" for i in range(len(risks))]
-        return [str(spec) for spec in risks], [str(name) for name in names]
 
     def _setup_model(self) -> None:
         if self.component_risks is None:
@@ -834,17 +586,10 @@ class MPAC(OffPolicyAlgorithm):
         self.cost_budget = discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
         # constraint_states="episodes": the recent episodes' cost, set before each train() call
         self._episode_cost_estimate = th.tensor(self.cost_budget, device=device)
-        ranges = self._declared_ranges()
+        ranges, self._bound_sources = declared_ranges(self)
         # Where the clip or the guard uses a declared range, every stored value is checked against it
-        self._checked_ranges = None
         uses_ranges = self.clip_td_targets or self.q_bound_tolerance is not None
-        if uses_ranges and any(r is not None for r in ranges):
-            # (float32 storage: a value on a bound may round past it by one float32 step)
-            low = np.array([-np.inf if r is None else r[0] for r in ranges], dtype=np.float64)
-            high = np.array([np.inf if r is None else r[1] for r in ranges], dtype=np.float64)
-            finite = np.nan_to_num(np.stack([low, high]), posinf=0.0, neginf=0.0)
-            slack = 1e-6 * np.maximum(1.0, np.abs(finite))
-            self._checked_ranges = (low, high, low - slack[0], high + slack[1])
+        self._checked_ranges = checked_ranges(ranges) if uses_ranges else None
         guard_bounds = target_bounds(ranges, self.gamma, self.q_bound_tolerance)
         self._target_bounds = th.tensor(guard_bounds, device=device)
         # The interval the rewards allow, no tolerance (infinite where no range is declared; no clip at
@@ -857,26 +602,6 @@ class MPAC(OffPolicyAlgorithm):
         self._value_scale_pos = 0
         self._stat_names = self._make_stat_names()
         self._configure_capture()
-
-    def _declared_ranges(self) -> list[tuple[float, float] | None]:
-        """Per head, the per-step range of its reward (or cost) the env declares, ``None`` if unknown."""
-        assert self.component_names is not None
-        m = len(self.component_names)
-        ranges: list[tuple[float, float] | None] = [None] * (m + 1)
-        self._bound_sources = dict.fromkeys([*self.component_names, "cost"], "")
-        if self.env is not None:
-            if self.use_vector_reward:
-                vector_range = self._env_attr("vector_reward_range")
-                if vector_range is not None and len(vector_range) == m:
-                    ranges[:m] = [tuple(pair) for pair in vector_range]
-                    self._bound_sources.update(dict.fromkeys(self.component_names, "vector_reward_range"))
-            elif m == 1 and (reward_range := self._env_attr("reward_range")) is not None:
-                ranges[0] = tuple(reward_range)
-                self._bound_sources[self.component_names[0]] = "reward_range"
-            if (cost_range := self._env_attr("cost_range")) is not None:
-                ranges[m] = tuple(cost_range)
-                self._bound_sources["cost"] = "cost_range"
-        return ranges
 
     def _optimizers(self) -> list[th.optim.Optimizer]:
         return [self.actor.optimizer, self.critic.optimizer, self.dual_optimizer, self.lagrange_optimizer]
@@ -946,7 +671,7 @@ class MPAC(OffPolicyAlgorithm):
             self._episode_cost_estimate.fill_(self.recent_episode_cost())
         block: list[th.Tensor] = []  # every update's statistics (the guard's entries last)
         n_stats, first = len(self._stat_names), self._n_updates
-        progress = _BlockProgress(self, gradient_steps)
+        progress = BlockProgress(self, gradient_steps)
         for _ in range(gradient_steps):
             with record_function("mpac/sample"):
                 data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
@@ -969,7 +694,7 @@ class MPAC(OffPolicyAlgorithm):
         bad_update = int(values[n_stats])
         if bad_update >= 0:
             self._n_updates = first + bad_update
-            raise self._divergence_error(bad_update, values[n_stats + 1 :])
+            raise divergence_error(self, values[n_stats + 1 :])
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/cost_budget", self.cost_budget)
         for name, value in zip(self._stat_names, values[:n_stats], strict=True):
@@ -995,30 +720,6 @@ class MPAC(OffPolicyAlgorithm):
         new = th.as_tensor(scale, dtype=self.critic.output_scale.dtype, device=self.device)
         for critic in (self.critic, self.critic_target):
             critic.rescale_outputs(new)
-
-    def _divergence_error(self, bad_update: int, row: list[float]) -> DivergenceError:
-        """The error of the divergence guard for update ``bad_update`` of the block (its stats ``row``)."""
-        assert self.component_names is not None
-        heads = [*self.component_names, "cost"]
-        n_heads = len(heads)
-        low, high = self._target_bounds.tolist()
-        number = self._n_updates + 1
-        stats = dict(zip(self._stat_names, row, strict=False))
-        for name, value in stats.items():
-            if not np.isfinite(value):
-                return DivergenceError(f"update {number}: train/{name} is {value}; training stopped")
-        t_min, t_max = row[-2 * n_heads : -n_heads], row[-n_heads:]
-        for head, lo, hi, v_min, v_max in zip(heads, low, high, t_min, t_max, strict=True):
-            if not (lo <= v_min and v_max <= hi):
-                value = v_min if v_min < lo else v_max
-                return DivergenceError(
-                    f"update {number}: a TD target of the {head!r} head is {value:.6g}, outside "
-                    f"[{lo:.6g}, {hi:.6g}], what its rewards allow (the env's {self._bound_sources[head]} "
-                    f"over 1 - gamma = {1 - self.gamma:g}, widened by q_bound_tolerance="
-                    f"{self.q_bound_tolerance}): the critic diverges; training stopped (nothing was saved). "
-                    "q_bound_tolerance=None switches this range check off"
-                )
-        return DivergenceError(f"update {number}: non-finite statistics; training stopped")
 
     def _draw_noise(self, batch: int) -> UpdateNoise:
         """The random numbers of one update on ``batch`` transitions (see :class:`UpdateNoise`)."""
@@ -1482,98 +1183,13 @@ class MPAC(OffPolicyAlgorithm):
             self.ep_cost_buffer = deque(maxlen=self._stats_window_size)
         if self._ep_cost_running is None or reset_num_timesteps or len(self._ep_cost_running) != self.n_envs:
             self._ep_cost_running = np.zeros(self.n_envs)
-        vec_normalize = self._vec_normalize_env
-        normalizes_reward = vec_normalize is not None and vec_normalize.norm_reward
-        if normalizes_reward and "norm_reward" not in self._warned_missing:
-            self._warned_missing.add("norm_reward")
-            warnings.warn(
-                f"{type(self).__name__}: VecNormalize(norm_reward=True) has no effect on training: the "
-                "critics learn from the raw rewards, vector rewards and costs stored in the replay buffer "
-                "(the units of the declared ranges, the TD-target clip and the divergence guard); "
-                "normalize_values=True (the default) scales each critic head by its own return statistics "
-                "instead. Pass norm_reward=False (RL Zoo: normalize: "
-                '"dict(norm_obs=True, norm_reward=False)") to silence this',
-                stacklevel=_user_stacklevel(),
-            )
+        warn_norm_reward(self)
         return result
 
     def _store_transition(self, replay_buffer: Any, *args: Any, **kwargs: Any) -> None:
         super()._store_transition(replay_buffer, *args, **kwargs)
-        self._warn_missing_info(replay_buffer)
-        self._check_declared_ranges(replay_buffer)
-
-    def _range_owner(self, attr: str) -> str:
-        """Which env or wrapper in env 0's chain declares ``attr`` (its class name), as far as visible."""
-        venv = self.env
-        while venv is not None and hasattr(venv, "venv"):  # VecEnv wrappers (VecNormalize, ...)
-            venv = venv.venv
-        env = getattr(venv, "envs", [None])[0]
-        while env is not None:
-            if attr in vars(type(env)) or attr in vars(env):
-                return type(env).__name__
-            env = getattr(env, "env", None)
-        return "the env"
-
-    def _check_declared_ranges(self, buffer: Any) -> None:
-        """
-        The rewards, vector rewards and costs just stored against the per-step ranges the env declares,
-        where the TD-target clip or the divergence guard uses them: a value outside is a declared range
-        that does not hold (e.g. a wrapper that rescales or negates the reward without declaring its
-        own), and the targets would be clipped to the wrong interval. Raises before any update uses it.
-        """
-        ranges = self._checked_ranges
-        if ranges is None or not isinstance(buffer, MultiObjectiveReplayBuffer):
-            return
-        low, high, low_checked, high_checked = ranges
-        row = (buffer.pos - 1) % buffer.buffer_size
-        values = np.concatenate([buffer.vector_rewards[row], buffer.costs[row][:, None]], axis=1)  # (E, H)
-        outside = (values < low_checked) | (values > high_checked)
-        if not outside.any():
-            return
-        env_index, head = (int(i) for i in np.argwhere(outside)[0])
-        assert self.component_names is not None
-        names = [*self.component_names, "cost"]
-        attr = self._bound_sources[names[head]]
-        if head == len(names) - 1:
-            what = "info['cost']"
-        elif attr == "reward_range":
-            what = "reward"
-        else:
-            what = f"component {head} ({names[head]!r}) of info['vector_reward']"
-        hint = {
-            "reward_range": "reward_range = (low, high)",
-            "vector_reward_range": "vector_reward_range = [(low, high), ...] (one pair per component)",
-            "cost_range": "cost_range = (low, high)",
-        }[attr]
-        raise ValueError(
-            f"The {what} of env index {env_index} is {values[env_index, head]:.6g}, outside "
-            f"[{low[head]:.6g}, {high[head]:.6g}], the per-step range declared by {attr} of "
-            f"{self._range_owner(attr)}. {type(self).__name__} clips the {names[head]!r} head's TD targets "
-            f"to the interval this range allows (clip_td_targets) and checks them against it "
-            f"(q_bound_tolerance), so it would train on wrong targets. If a wrapper changes it, declare the "
-            f"wrapper's own range (a class attribute: {hint}), or pass clip_td_targets=False and "
-            "q_bound_tolerance=None to use no declared range. Stopped before any update used it."
-        )
-
-    def _warn_missing_info(self, buffer: Any) -> None:
-        """Once each: the env lacks an ``info`` entry that this configuration reads."""
-        name, warned = type(self).__name__, self._warned_missing
-        if getattr(buffer, "missing_cost", False) and self.safety is not None and "cost" not in warned:
-            warned.add("cost")
-            warnings.warn(
-                f"{name}: the env gives no info['cost'], so every cost is 0 and the safety constraint "
-                f"(safety={self.safety!r}) never binds: the constraint is inactive. Give the env a cost "
-                "(e.g. sb3_mpac.envs.CostInfoWrapper) or pass safety=None",
-                stacklevel=_user_stacklevel(),
-            )
-        if getattr(buffer, "missing_vector_reward", False) and "vector_reward" not in warned:
-            warned.add("vector_reward")
-            warnings.warn(
-                f"{name}: the env gives no info['vector_reward'], so the scalar reward is the single "
-                "reward component (one reward critic, no influence weights). Give the env a vector "
-                "reward (e.g. sb3_mpac.envs.VectorRewardInfoWrapper) or pass use_vector_reward=False",
-                stacklevel=_user_stacklevel(),
-            )
+        warn_missing_info(self, replay_buffer)
+        check_declared_ranges(self, replay_buffer)
 
     def _update_info_buffer(self, infos: list[dict[str, Any]], dones: np.ndarray | None = None) -> None:
         """SB3's episode statistics plus the per-episode cost sum from ``info["cost"]``."""
@@ -1606,7 +1222,7 @@ class MPAC(OffPolicyAlgorithm):
         check_names(f"{cls.__name__}.load", hyperparams, (*load_keywords, *cls.hyperparameter_names()))
         model = super().load(path, env, *args, **kwargs)
         if hyperparams:  # SB3 sets them as attributes, past __init__'s checks
-            model._check_arguments()
+            check_hyperparameters(model)
         model._fit_temperature_shape()
         return model
 
