@@ -672,8 +672,9 @@ def table(r: dict[str, Any]) -> str:
             (ALGOS[name].__name__, ab["ups"], ab["gflop_per_update"], ab["gflop_analytic"])
             for name, ab in r["ablations"].items()
         ]
-        lines += [f"| {name} | {ups:.2f} | {counted:.2f} / {exact:.2f} |"
-                  for name, ups, counted, exact in rows]
+        lines += [
+            f"| {name} | {ups:.2f} | {counted:.2f} / {exact:.2f} |" for name, ups, counted, exact in rows
+        ]
     return "\n".join(lines)
 
 

@@ -50,14 +50,16 @@ def test_ln_affine_tanh_adds_the_observation_block_per_state():
     gamma, beta = th.randn(2, 1, 11), th.randn(2, 1, 11)
     full = h + obs_block.repeat(1, 3, 1)
     expected = th.tanh(F.layer_norm(full, (11,), eps=1e-5) * gamma + beta)
-    th.testing.assert_close(cpu_kernels.ln_affine_tanh_(h, gamma, beta, 1e-5, obs=obs_block), expected,
-                            rtol=1e-5, atol=2e-6)
+    th.testing.assert_close(
+        cpu_kernels.ln_affine_tanh_(h, gamma, beta, 1e-5, obs=obs_block), expected, rtol=1e-5, atol=2e-6
+    )
     # A member-strided block (a split of a larger one) works too
     wide = th.randn(2, 8, 11)
     part, rows = wide[:, 2:7], th.randn(2, 5, 11)
     expected = th.tanh(F.layer_norm(rows + part, (11,), eps=1e-5) * gamma + beta)
-    th.testing.assert_close(cpu_kernels.ln_affine_tanh_(rows, gamma, beta, 1e-5, obs=part), expected,
-                            rtol=1e-5, atol=2e-6)
+    th.testing.assert_close(
+        cpu_kernels.ln_affine_tanh_(rows, gamma, beta, 1e-5, obs=part), expected, rtol=1e-5, atol=2e-6
+    )
     with pytest.raises(ValueError, match="rows % B == 0"):
         cpu_kernels.ln_affine_tanh_(th.zeros(2, 7, 11), gamma, beta, 1e-5, obs=obs_block)
     with pytest.raises(ValueError, match="contiguous rows"):

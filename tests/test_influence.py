@@ -18,8 +18,14 @@ OBS_DIM, ACT_DIM, M, BATCH = 3, 2, 3, 6
 def _tiny_critics(seed=0, flat_head=None):
     th.manual_seed(seed)
     critics = nn.ModuleList(
-        nn.Sequential(nn.Linear(OBS_DIM + ACT_DIM, 8), nn.LayerNorm(8), nn.Tanh(), nn.Linear(8, 8), nn.ELU(),
-                      nn.Linear(8, 1))
+        nn.Sequential(
+            nn.Linear(OBS_DIM + ACT_DIM, 8),
+            nn.LayerNorm(8),
+            nn.Tanh(),
+            nn.Linear(8, 8),
+            nn.ELU(),
+            nn.Linear(8, 1),
+        )
         for _ in range(M)
     ).double()
     if flat_head is not None:
@@ -52,8 +58,10 @@ def _direct_eq9(critics, obs, actions, phi):
 @pytest.fixture
 def batch():
     gen = th.Generator().manual_seed(1)
-    return (th.randn(BATCH, OBS_DIM, generator=gen, dtype=th.float64),
-            th.randn(BATCH, ACT_DIM, generator=gen, dtype=th.float64))
+    return (
+        th.randn(BATCH, OBS_DIM, generator=gen, dtype=th.float64),
+        th.randn(BATCH, ACT_DIM, generator=gen, dtype=th.float64),
+    )
 
 
 @pytest.mark.parametrize("shared_actions", [False, True])
@@ -125,8 +133,9 @@ def test_composite_q():
 
 def test_fixed_weights():
     th.testing.assert_close(fixed_weights([1, 1, 2], 3), th.tensor([0.25, 0.25, 0.5]))
-    th.testing.assert_close(fixed_weights(th.tensor([0.0, 3.0]), 2, dtype=th.float64),
-                            th.tensor([0.0, 1.0], dtype=th.float64))
+    th.testing.assert_close(
+        fixed_weights(th.tensor([0.0, 3.0]), 2, dtype=th.float64), th.tensor([0.0, 1.0], dtype=th.float64)
+    )
     for bad in ([1, 2], [1, -1, 1], [0, 0, 0], [1, float("nan"), 1], [[1, 1, 1]], "abc"):
         with pytest.raises(ValueError, match="Fixed weights must be"):
             fixed_weights(bad, 3)

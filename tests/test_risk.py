@@ -16,8 +16,16 @@ from sb3_mpac.common.risk import (
 )
 
 ALL_SPECS = [
-    "expectation", "cvar_0.1", "cvar_0.5", "cvar_1", "wang_0.75", "wang_-0.5", "power_0.5", "power_2",
-    "dual_power_2", "dual_power_0.5",
+    "expectation",
+    "cvar_0.1",
+    "cvar_0.5",
+    "cvar_1",
+    "wang_0.75",
+    "wang_-0.5",
+    "power_0.5",
+    "power_2",
+    "dual_power_2",
+    "dual_power_0.5",
 ]
 
 
@@ -67,8 +75,15 @@ def test_weights_sum_to_one_and_coherent_are_non_increasing(spec, n):
 def test_coherence_flags():
     coherent = {s: parse_risk(s).coherent for s in ALL_SPECS}
     assert coherent == {
-        "expectation": True, "cvar_0.1": True, "cvar_0.5": True, "cvar_1": True, "wang_0.75": True,
-        "wang_-0.5": False, "power_0.5": True, "power_2": False, "dual_power_2": True,
+        "expectation": True,
+        "cvar_0.1": True,
+        "cvar_0.5": True,
+        "cvar_1": True,
+        "wang_0.75": True,
+        "wang_-0.5": False,
+        "power_0.5": True,
+        "power_2": False,
+        "dual_power_2": True,
         "dual_power_0.5": False,
     }
 
@@ -206,6 +221,7 @@ def test_risk_aggregate_bad_shapes():
 def test_risk_aggregate_reads_no_values_back_to_host():
     # On the meta device any .item() / bool() (a host-device sync on CUDA) raises.
     meta = th.device("meta")
-    out = risk_aggregate(th.empty(4, 5, 8, device=meta), th.empty(4, 5, device=meta),
-                         th.empty(4, dtype=th.bool, device=meta))
+    out = risk_aggregate(
+        th.empty(4, 5, 8, device=meta), th.empty(4, 5, device=meta), th.empty(4, dtype=th.bool, device=meta)
+    )
     assert out.shape == (4, 8) and out.device == meta

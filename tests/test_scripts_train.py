@@ -29,8 +29,13 @@ TINY = [
 EXPECTED = {
     "mpac": dict(robust=True, safety="crpo", weighting="influence", use_vector_reward=True),
     "mpac_paper": dict(
-        robust=True, safety="crpo", weighting="influence", use_vector_reward=True, e_step="composite",
-        influence_normalize=False, constraint_states="replay",
+        robust=True,
+        safety="crpo",
+        weighting="influence",
+        use_vector_reward=True,
+        e_step="composite",
+        influence_normalize=False,
+        constraint_states="replay",
     ),
     "mpo": dict(robust=False, safety=None, use_vector_reward=False),
     "crpo": dict(robust=False, safety="crpo", use_vector_reward=False),

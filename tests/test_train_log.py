@@ -177,9 +177,7 @@ def test_a_resumed_training_continues_the_tables_of_the_attempt_it_resumed(tmp_p
     resumed_again = RESUME_LINE.format(step=8000, path="logs/x/snapshot.pkl") + "\n"
     died_loading = attempt(job, "Traceback (most recent call last): ...\n", finished=False)
     third = attempt(job, resumed_again, sb3_table(10000, 0.5))
-    log.write_text(
-        attempt(job, sb3_table(2000, 0.7), finished=False) + first + second + died_loading + third
-    )
+    log.write_text(attempt(job, sb3_table(2000, 0.7), finished=False) + first + second + died_loading + third)
     rows = job_diagnostics(job, log).query("key == 'train/cost_mode_fraction'")
     # the attempt before the first (a fresh start: its leftovers were removed) is not read, and the one
     # that died while loading the snapshot is walked past

@@ -88,8 +88,12 @@ def dual_temperature(q: np.ndarray, epsilon: float) -> float:
         lse = top + np.log(np.exp(z - top).sum(axis=0))
         return eta * epsilon + eta * float(np.mean(lse - math.log(q.shape[0])))
 
-    result = minimize_scalar(dual, bounds=(math.log(1e-6), math.log(1e6)), method="bounded",
-                             options={"xatol": 1e-10, "maxiter": 2000})
+    result = minimize_scalar(
+        dual,
+        bounds=(math.log(1e-6), math.log(1e6)),
+        method="bounded",
+        options={"xatol": 1e-10, "maxiter": 2000},
+    )
     return math.exp(result.x)
 
 
@@ -203,8 +207,12 @@ class Reference:
             sampled = mean_t + std_t * th.randn((model.n_action_samples, batch, a_dim))
             scored = sampled.clamp(-1.0, 1.0)  # the critics see actions in the box
             q_heads = [
-                th.stack([head_q(self.critic, h, n_c, h == m, obs, scored[k], n_hidden) for k in
-                          range(model.n_action_samples)])
+                th.stack(
+                    [
+                        head_q(self.critic, h, n_c, h == m, obs, scored[k], n_hidden)
+                        for k in range(model.n_action_samples)
+                    ]
+                )
                 for h in range(m + 1)
             ]
             q_reward = sum(phi[i] * q_heads[i] for i in range(m))

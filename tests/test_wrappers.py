@@ -235,11 +235,15 @@ def test_episode_cost_wrapper_counts_each_rwrl_constraint(tmp_path):
 
     env = gym.make("CartpoleSwingup-RWRL", safety_coeff=0.05, max_episode_steps=60)
     keys = episode_info_keywords("CartpoleSwingup-RWRL")
-    assert keys == episode_info_keywords(env) == (
-        "episode_cost",
-        "episode_violations_slider_pos",
-        "episode_violations_slider_accel",
-        "episode_violations_balance_velocity",
+    assert (
+        keys
+        == episode_info_keywords(env)
+        == (
+            "episode_cost",
+            "episode_violations_slider_pos",
+            "episode_violations_slider_accel",
+            "episode_violations_balance_velocity",
+        )
     )
     env = Monitor(env, str(tmp_path / "cartpole"), info_keywords=keys)
     env.reset(seed=0)

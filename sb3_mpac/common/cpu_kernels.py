@@ -199,8 +199,9 @@ def ln_affine_tanh_(
                 f"and contiguous rows, got {obs.dtype} {obs.device} shape {tuple(obs.shape)} "
                 f"strides {obs.stride()} for {h.shape[1]} rows"
             )
-    load().ln_affine_tanh_(h, h if obs is None else obs, obs is not None, gamma.contiguous(),
-                           beta.contiguous(), float(eps))
+    load().ln_affine_tanh_(
+        h, h if obs is None else obs, obs is not None, gamma.contiguous(), beta.contiguous(), float(eps)
+    )
     return h
 
 

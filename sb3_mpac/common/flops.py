@@ -127,9 +127,15 @@ def mpac_update_flops(
     :return: dict with the keys ``targets``, ``critic_step``, ``influence``, ``e_step``, ``m_step``
         and ``total``
     """
-    for name, value in (("obs_dim", obs_dim), ("action_dim", action_dim), ("n_reward_heads", n_reward_heads),
-                        ("n_critics", n_critics), ("batch_size", batch_size),
-                        ("n_perturbations", n_perturbations), ("n_action_samples", n_action_samples)):
+    for name, value in (
+        ("obs_dim", obs_dim),
+        ("action_dim", action_dim),
+        ("n_reward_heads", n_reward_heads),
+        ("n_critics", n_critics),
+        ("batch_size", batch_size),
+        ("n_perturbations", n_perturbations),
+        ("n_action_samples", n_action_samples),
+    ):
         _check_count(name, value)
     critic_widths = _check_widths(critic_widths, "critic_widths")
     actor_widths = _check_widths(actor_widths, "actor_widths")

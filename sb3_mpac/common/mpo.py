@@ -395,7 +395,7 @@ def _mean_kl_like(raw_dual: th.Tensor, kl: th.Tensor) -> th.Tensor:
     """Reduce (B, A) KLs to the dual's shape: per dimension for (A,) duals, summed over A for scalars."""
     if raw_dual.dim() == 0:
         return kl.sum(-1).mean()
-    if kl.shape[-raw_dual.dim():] != raw_dual.shape:
+    if kl.shape[-raw_dual.dim() :] != raw_dual.shape:
         raise ValueError(
             f"kl of shape {tuple(kl.shape)} does not end with the dual's shape {tuple(raw_dual.shape)}"
         )

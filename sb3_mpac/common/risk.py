@@ -149,15 +149,17 @@ def parse_risk(spec: str | DistortionRiskMeasure) -> DistortionRiskMeasure:
     if isinstance(spec, DistortionRiskMeasure):
         return spec
     if not isinstance(spec, str):
-        raise TypeError(f"Risk spec must be a string or DistortionRiskMeasure, got {spec!r}; valid forms: "
-                        f"{RISK_SPEC_FORMS}")
+        raise TypeError(
+            f"Risk spec must be a string or DistortionRiskMeasure, got {spec!r}; valid forms: "
+            f"{RISK_SPEC_FORMS}"
+        )
     text = spec.strip().lower()
     if text in _ALIASES:
         return DistortionRiskMeasure(_ALIASES[text])
     for family in _FAMILIES:
         prefix = family + "_"
         if text.startswith(prefix):
-            number = text[len(prefix):]
+            number = text[len(prefix) :]
             try:
                 value = float(number)
             except ValueError:

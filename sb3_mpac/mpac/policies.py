@@ -32,8 +32,10 @@ FINAL_INIT = 1e-3
 
 
 def _check_net_arch(net_arch: Any, name: str) -> list[int]:
-    if not isinstance(net_arch, list | tuple) or len(net_arch) == 0 or not all(
-        isinstance(width, int) and width > 0 for width in net_arch
+    if (
+        not isinstance(net_arch, list | tuple)
+        or len(net_arch) == 0
+        or not all(isinstance(width, int) and width > 0 for width in net_arch)
     ):
         raise ValueError(
             f"{name} must be a non-empty list of positive widths, e.g. [256, 256, 256], got {net_arch!r}"
