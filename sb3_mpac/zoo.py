@@ -183,6 +183,8 @@ def experiment_manager_class() -> type:
 
         def _preprocess_hyperparams(self, hyperparams: dict[str, Any]) -> Any:
             check_zoo_keys(hyperparams)
+            if self.eval_cost_limit is None:  # (no --eval-cost-limit: the budget the run trains for)
+                self.eval_cost_limit = selection_budget(hyperparams)
             return super()._preprocess_hyperparams(hyperparams)
 
         def _load_pretrained_agent(self, hyperparams: dict[str, Any], env: Any) -> BaseAlgorithm:
@@ -265,6 +267,29 @@ def experiment_manager_class() -> type:
                 rl_zoo3.exp_manager.EvalCallback = saved
 
     return CostExperimentManager
+
+
+def selection_budget(hyperparams: dict[str, Any]) -> float:
+    """
+    The budget B of a Zoo run's constrained selection (``best_feasible_model.zip``) when ``train.py
+    --eval-cost-limit`` is not given: the run's ``cost_limit`` (the per-episode budget it trains for, e.g.
+    10 on the toy tasks' 100-step episodes), or 100, the RWRL suite's budget, for a method without one
+    (MPO, Domain Randomization).
+    """
+    from sb3_mpac.common.arguments import HyperparameterError
+    from sb3_mpac.evaluation.callbacks import check_cost_limit
+    from sb3_mpac.evaluation.perturbed import DEFAULT_COST_LIMIT
+
+    value = hyperparams.get("cost_limit", DEFAULT_COST_LIMIT)
+    try:
+        budget = check_cost_limit(float(value))
+    except (TypeError, ValueError):
+        budget = None
+    if budget is None:
+        raise HyperparameterError(
+            f"cost_limit must be a finite number >= 0 (the budget of an episode), got {value!r}"
+        )
+    return budget
 
 
 def check_zoo_keys(hyperparams: dict[str, Any]) -> None:

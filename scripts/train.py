@@ -32,7 +32,8 @@ Quick tries on the toy tasks (entries in every ``zoo_hyperparams`` file; seconds
 
 Constrained selection: the evaluations also keep ``best_feasible_model.zip``, the model of the
 evaluation with the highest mean return among those whose mean episode cost is within
-``--eval-cost-limit B`` (default 100, the RWRL budget; while none is, the one with the lowest cost),
+``--eval-cost-limit B`` (default: the run's ``cost_limit`` hyperparameter, 100, the RWRL budget, for a
+method without one; while none is within B, the one with the lowest cost),
 beside the Zoo's ``best_model.zip`` (highest return at any cost); ``scripts/evaluate.py
 --load-best-feasible`` evaluates it.
 
@@ -193,13 +194,13 @@ def snapshot_freq(value: str | None) -> int:
     return freq
 
 
-def eval_cost_limit(value: str | None) -> float:
-    """``--eval-cost-limit``'s value: the budget B of the constrained selection (default 100)."""
+def eval_cost_limit(value: str | None) -> float | None:
+    """``--eval-cost-limit``'s value: the budget B of the constrained selection (``None`` when not given:
+    the run's ``cost_limit`` hyperparameter, see :func:`sb3_mpac.zoo.selection_budget`)."""
     from sb3_mpac.evaluation.callbacks import check_cost_limit
-    from sb3_mpac.evaluation.perturbed import DEFAULT_COST_LIMIT
 
     if value is None:
-        return DEFAULT_COST_LIMIT
+        return None
     try:
         limit = check_cost_limit(float(value))
     except ValueError:

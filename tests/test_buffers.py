@@ -74,7 +74,7 @@ def test_missing_cost_warns_once_and_stores_zero():
         ({"vector_reward": [1.0, np.nan], "cost": 0.0}, 1.0, "vector_reward"),
         ({"vector_reward": [1.0, 2.0], "cost": np.inf}, 1.0, "cost"),
         ({"vector_reward": [1.0, 2.0], "cost": 0.0}, np.nan, "reward"),
-        ({"vector_reward": [1.0, 2.0, 3.0], "cost": 0.0}, 1.0, "length 3"),
+        ({"vector_reward": [1, 2, 3], "cost": 0.0}, 1.0, "length 3.*3 entries.*reward_names"),
         ({"cost": 0.0}, 1.0, "no info\\['vector_reward'\\]"),
     ],
 )

@@ -18,3 +18,39 @@ def test_undeclared_heads_are_unbounded_and_bounds_widen_by_a_float32_step():
     f32_step = float(np.finfo(np.float32).eps)
     assert 1.0 + f32_step <= high_checked[0] and -2.0 - 2 * f32_step >= low_checked[2]
     assert 1.0 + 1e-4 > high_checked[0] and -2.0 - 1e-4 < low_checked[2]
+
+
+def test_a_budget_for_another_episode_length_is_said_once_with_the_fix():
+    import warnings
+
+    import gymnasium as gym
+    import pytest
+
+    from sb3_mpac import MPAC
+    from sb3_mpac.envs.toy import SafePointMassEnv
+    from sb3_mpac.mpac.data_checks import episode_length
+
+    tiny = dict(learning_starts=10, batch_size=8, buffer_size=200, policy_kwargs=dict(net_arch=[8]))
+    tiny.update(n_action_samples=2, seed=0, gamma=0.95)
+    # the toy's episodes last 100 steps; the default cost_horizon (1000, the RWRL suite's) is 10x longer
+    with pytest.warns(
+        UserWarning,
+        match=r"cost_limit=10.0 is a budget per episode of cost_horizon=1000 .*"
+        r"after 100 steps.*about 1 per episode.*Pass cost_horizon=100",
+    ) as record:
+        model = MPAC("MlpPolicy", SafePointMassEnv(), cost_limit=10.0, **tiny)
+        model.learn(20)
+    assert len([w for w in record if "cost_horizon" in str(w.message)]) == 1  # once, not per set-up
+    assert episode_length(model) == 100
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        MPAC("MlpPolicy", SafePointMassEnv(), cost_limit=10.0, cost_horizon=100, **tiny)
+        MPAC("MlpPolicy", SafePointMassEnv(), safety=None, **tiny)  # no budget, nothing to say
+    # the TimeLimit counts too, and the shorter of the two ends the episodes
+    short = gym.wrappers.TimeLimit(SafePointMassEnv(), max_episode_steps=50)
+    with pytest.warns(UserWarning, match="after 50 steps"):
+        MPAC("MlpPolicy", short, cost_horizon=100, **tiny)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        model = MPAC("MlpPolicy", gym.make("CartpoleSwingup-RWRL"), **tiny)  # 1000 steps, as the default
+    assert episode_length(model) == 1000

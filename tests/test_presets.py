@@ -7,6 +7,7 @@ import torch as th
 
 import sb3_mpac
 from sb3_mpac import CRPO, MPAC, MPO, RAMU, VDSafe
+from sb3_mpac.common.arguments import per_component
 from sb3_mpac.envs.toy import SafePointMassEnv
 
 ALGOS = [MPAC, MPO, CRPO, VDSafe, RAMU]
@@ -122,7 +123,20 @@ def test_recommended_options_are_the_chosen_candidate_and_the_next_tables_mpac()
     root = Path(__file__).resolve().parent.parent
     options = RECOMMENDED_OPTIONS["CartpoleSwingup-RWRL"]
     assert options["cost_e_step"] == "hinge" and options["lagrange_multiplier_min"] == 2.0
-    fifth = {k: v for k, v in options.items() if k != "lagrange_multiplier_min"} | {"cost_e_step": "penalty"}
+
+    def on(env_id: str, hyperparams: dict) -> dict:
+        """The options as an env reads them: the per-component settings as one number per component."""
+        names = gym.make(env_id).get_wrapper_attr("reward_names")
+        out = dict(hyperparams)
+        for key, default, zero in [("fixed_weights", 1.0, True), ("component_kl_epsilons", 0.01, False)]:
+            if key in out:
+                out[key] = list(per_component(key, out[key], names, default, allow_zero=zero))
+        return out
+
+    cartpole = on("CartpoleSwingup-RWRL", options)  # (the protocols write the cartpole's lists)
+    assert cartpole["fixed_weights"] == [0.0, 0.0, 1.0]
+    assert cartpole["component_kl_epsilons"] == [0.01, 0.01, 0.1]
+    fifth = {k: v for k, v in cartpole.items() if k != "lagrange_multiplier_min"} | {"cost_e_step": "penalty"}
 
     def variant(protocol: str, label: str) -> dict:
         methods = {m.label: m for m in load_protocol(root / "protocols" / protocol).methods}
@@ -132,10 +146,15 @@ def test_recommended_options_are_the_chosen_candidate_and_the_next_tables_mpac()
     assert variant("cpu_cartpole_v2.yml", "mpac") == fifth
     assert variant("cpu_cartpole_candidate6.yml", "mpac") == fifth
     assert variant("cpu_cartpole_v3.yml", "mpac") == fifth
-    assert variant("cpu_cartpole_candidate7.yml", "mpac_hinge_floor") == options
-    assert variant("cpu_cartpole_v4.yml", "mpac") == options
-    assert variant("cpu_quadruped.yml", "mpac") == options  # (carried over to the quadruped unchanged)
-    for protocol, base in [("cpu_cartpole_v2.yml", fifth), ("cpu_cartpole_v4.yml", options)]:
+    assert variant("cpu_cartpole_candidate7.yml", "mpac_hinge_floor") == cartpole
+    assert variant("cpu_cartpole_v4.yml", "mpac") == cartpole
+    # carried over to the quadruped as the cartpole's lists: its last component, move_upright, is the task
+    # reward there, as `task` is the cartpole's (the names differ, so the named options are refused there)
+    assert gym.make("QuadrupedWalk-RWRL").get_wrapper_attr("reward_names")[-1] == "move_upright"
+    assert variant("cpu_quadruped.yml", "mpac") == cartpole
+    with pytest.raises(ValueError, match="'task'.*not reward components.*move_upright"):
+        MPAC("MlpPolicy", gym.make("QuadrupedWalk-RWRL"), **TINY, **options)
+    for protocol, base in [("cpu_cartpole_v2.yml", fifth), ("cpu_cartpole_v4.yml", cartpole)]:
         for label, change in [
             ("mpac_nonrobust", {"robust": False}),
             ("mpac_cost_expectation", {"cost_risk": "expectation"}),
@@ -144,13 +163,13 @@ def test_recommended_options_are_the_chosen_candidate_and_the_next_tables_mpac()
         influence = {k: v for k, v in base.items() if k != "fixed_weights"}
         assert variant(protocol, "mpac_influence") == {**influence, "weighting": "influence"}, protocol
 
-    # the walker's table translates the recommendation to its components: the one that is dm_control's
-    # reward (the cartpole's `task`, last there) gets the weight and the looser KL bound
-    names = gym.make("WalkerWalk-RWRL").get_wrapper_attr("reward_names")
-    walker = variant("cpu_walker.yml", "mpac")
-    assert names[0] == "task" and walker.pop("fixed_weights") == [1.0, 0.0, 0.0]
-    assert walker.pop("component_kl_epsilons") == [0.1, 0.01, 0.01]
-    assert walker == {k: v for k, v in options.items() if k not in ("fixed_weights", "component_kl_epsilons")}
+    # the walker's table is the recommendation read on its components: `task` (dm_control's reward) is
+    # first there, so it gets the weight and the looser KL bound
+    walker = on("WalkerWalk-RWRL", options)
+    assert walker["fixed_weights"] == [1.0, 0.0, 0.0] and walker["component_kl_epsilons"] == [0.1, 0.01, 0.01]
+    assert variant("cpu_walker.yml", "mpac") == walker
+    on_walker = MPAC("MlpPolicy", gym.make("WalkerWalk-RWRL"), **TINY, **options)
+    assert th.allclose(on_walker._fixed_phi, th.tensor([1.0, 0.0, 0.0]))
 
     model = MPAC("MlpPolicy", gym.make("CartpoleSwingup-RWRL"), **TINY, **options)
     assert model.safety == "lagrangian" and model.weighting == "fixed"

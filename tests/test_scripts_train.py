@@ -199,8 +199,10 @@ def test_cost_in_monitor_csv_evaluations_and_enjoy(tmp_path, capsys):
     tables = [t for t in re.findall(r"-{10,}\n(.*?)\n-{10,}", out, re.S) if "mean_reward" in t]
     assert len(tables) == 2 and all(re.search(r"mean_cost +\| 100", t) for t in tables), out
     assert out.count("Episode cost: 100.00 +/- 0.00") == 2
-    # the constrained selection (default budget 100): both evaluations are at it, the higher return kept
-    assert (run / "best_feasible_model.zip").is_file() and out.count("New best feasible:") in (1, 2)
+    # the constrained selection's budget is the run's cost_limit (10 per 100-step episode in crpo.yml):
+    # both evaluations are over it, so the cheaper (the first, at equal cost) is kept
+    assert (run / "best_feasible_model.zip").is_file() and out.count("New best feasible:") == 1
+    assert "over (none within yet) B=10" in out
 
     argv = ["--algo", "crpo", "--env", "SafePointMass-v0", "-f", str(tmp_path), "-n", "250", *env_kwargs]
     assert load_script("enjoy").main(argv) == 0  # no --no-render: the default works headless
@@ -293,7 +295,7 @@ def test_pop_flag_takes_either_spelling_and_says_when_a_value_is_missing():
 
 def test_eval_cost_limit_is_a_budget(tmp_path, capsys):
     train = load_script("train")
-    assert train.eval_cost_limit(None) == 100.0 and train.eval_cost_limit("25") == 25.0
+    assert train.eval_cost_limit(None) is None and train.eval_cost_limit("25") == 25.0  # (None: the run's)
     for bad in ("-3", "nan", "ten"):
         argv = ["--algo", "mpo", "--env", "PointMass-v0", "-f", str(tmp_path), "--eval-cost-limit", bad]
         assert train.main(argv) == 2
@@ -306,3 +308,14 @@ def test_eval_cost_limit_without_evaluations_says_it_selects_nothing(tmp_path, c
     train_toy(tmp_path, "mpo", "PointMass-v0", argv, n_timesteps=100)
     assert "--eval-freq -1 makes none: no best_feasible_model.zip" in capsys.readouterr().err
     assert not list(tmp_path.rglob("best_feasible_model.zip"))
+
+
+def test_selection_budget_is_the_runs_cost_limit():
+    from sb3_mpac.common.arguments import HyperparameterError
+    from sb3_mpac.zoo import selection_budget
+
+    assert selection_budget({"cost_limit": 10}) == 10.0  # e.g. the toy tasks' budget per 100-step episode
+    assert selection_budget({"learning_rate": 1e-3}) == 100.0  # a method without a budget: the RWRL one
+    for bad in (-1.0, float("nan"), "ten"):
+        with pytest.raises(HyperparameterError, match=r"cost_limit must be a finite number >= 0.*got"):
+            selection_budget({"cost_limit": bad})

@@ -261,3 +261,25 @@ def test_cost_perturbation_epsilon_is_checked():
         MPAC("MlpPolicy", SafePointMassEnv(), cost_perturbation_epsilon=-0.2, **TINY)
     with pytest.raises(ValueError, match=r"shape \(\) or \(4,\)"):
         MPAC("MlpPolicy", SafePointMassEnv(), cost_perturbation_epsilon=th.full((3,), 0.2), **TINY)
+
+
+def test_per_dimension_epsilon_counts_the_flattened_observation():
+    # A (2, 2) observation Box: the perturbation acts on the 4 flattened coordinates, so a per-dimension
+    # epsilon has 4 entries (set-up and the update agree), and one per row of the box is refused
+    import gymnasium as gym
+
+    class Square(gym.ObservationWrapper):
+        def __init__(self, env: gym.Env):
+            super().__init__(env)
+            low, high = env.observation_space.low.reshape(2, 2), env.observation_space.high.reshape(2, 2)
+            self.observation_space = gym.spaces.Box(low, high, dtype=env.observation_space.dtype)
+
+        def observation(self, observation: np.ndarray) -> np.ndarray:
+            return observation.reshape(2, 2)
+
+    env = Square(SafePointMassEnv())
+    model = MPAC("MlpPolicy", env, perturbation_epsilon=th.full((4,), 0.1), **TINY)
+    model.learn(TINY["learning_starts"] + 2)
+    assert model._n_updates > 0
+    with pytest.raises(ValueError, match=r"shape \(\) or \(4,\).*got shape \(2,\)"):
+        MPAC("MlpPolicy", env, perturbation_epsilon=th.full((2,), 0.1), **TINY)

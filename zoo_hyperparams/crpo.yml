@@ -164,7 +164,8 @@ SafePointMass-v0:
   reward_risks: 'expectation'
   robust: false
   safety: 'crpo'
-  cost_limit: 10               # 100-step episodes (the RWRL tasks: 100 of 1000)
+  cost_limit: 10               # per 100-step episode (the RWRL tasks: 100 of 1000)
+  cost_horizon: 100            # the episode length the budget is per (the RWRL tasks: 1000)
 
 PointMass-v0:
   # Quick try, not a paper setting (seconds to minutes on a CPU): 2 x 64 nets, short run
@@ -192,3 +193,4 @@ PointMass-v0:
   robust: false
   safety: 'crpo'
   cost_limit: 10               # PointMass-v0 has no cost: the constraint is inactive
+  cost_horizon: 100

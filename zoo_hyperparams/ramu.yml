@@ -183,7 +183,8 @@ SafePointMass-v0:
   n_perturbations: 5
   perturbation_epsilon: 0.2     # the reference draws 2 * 0.1 * (2u - 1): U[-0.2, 0.2]
   safety: 'crpo'
-  cost_limit: 10               # 100-step episodes (the RWRL tasks: 100 of 1000)
+  cost_limit: 10               # per 100-step episode (the RWRL tasks: 100 of 1000)
+  cost_horizon: 100            # the episode length the budget is per (the RWRL tasks: 1000)
 
 PointMass-v0:
   # Quick try, not a paper setting (seconds to minutes on a CPU): 2 x 64 nets, short run
@@ -214,3 +215,4 @@ PointMass-v0:
   perturbation_epsilon: 0.2     # the reference draws 2 * 0.1 * (2u - 1): U[-0.2, 0.2]
   safety: 'crpo'
   cost_limit: 10               # PointMass-v0 has no cost: the constraint is inactive
+  cost_horizon: 100

@@ -143,7 +143,9 @@ class MultiObjectiveReplayBuffer(ReplayBuffer):
                     raise ValueError(
                         f"info['vector_reward'] of env index {env_index} has length "
                         f"{vector_reward.shape[0]} but {self.reward_dim} risk measures (reward components) "
-                        "are configured; they must match."
+                        f"are configured; they must match: pass reward_risks with {vector_reward.shape[0]} "
+                        "entries (one risk measure per component), or give the env a reward_names attribute "
+                        f"with its {vector_reward.shape[0]} component names so that MPAC counts them."
                     )
                 _check_finite(vector_reward, "info['vector_reward']", env_index)
             vector_rewards[env_index] = vector_reward

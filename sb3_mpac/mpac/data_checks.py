@@ -158,6 +158,43 @@ def warn_missing_info(model: Any, buffer: Any) -> None:
         )
 
 
+def episode_length(model: Any) -> int | None:
+    """
+    The number of steps after which the model's env (env 0) ends its episodes, where it says so: the
+    shorter of its ``max_episode_steps`` attribute (e.g. the toy tasks') and its ``TimeLimit``
+    (``spec.max_episode_steps``); ``None`` where neither is known.
+    """
+    if model.env is None:
+        return None
+    spec = env_attr(model, "spec")
+    known = [env_attr(model, "max_episode_steps"), env_attr(model, "_max_episode_steps")]  # (the TimeLimit's)
+    known.append(getattr(spec, "max_episode_steps", None))
+    lengths = [int(v) for v in known if isinstance(v, int | np.integer) and not isinstance(v, bool) and v > 0]
+    return min(lengths) if lengths else None
+
+
+def warn_cost_horizon(model: Any) -> None:
+    """
+    Once: ``cost_limit`` is a budget per episode of ``cost_horizon`` steps (it becomes the discounted
+    budget ``(B / cost_horizon) / (1 - gamma)``), and the env ends its episodes after a different number
+    of steps, so the budget the constraint keeps is not the one asked for.
+    """
+    steps = episode_length(model)
+    if model.safety is None or steps is None or steps == model.cost_horizon:
+        return
+    if "cost_horizon" in model._warned_missing:
+        return
+    model._warned_missing.add("cost_horizon")
+    per_step = model.cost_limit / model.cost_horizon
+    warnings.warn(
+        f"{type(model).__name__}: cost_limit={model.cost_limit} is a budget per episode of "
+        f"cost_horizon={model.cost_horizon} steps ({per_step:g} per step on average), but the env ends its "
+        f"episodes after {steps} steps, so the constraint keeps about {per_step * steps:g} per episode "
+        f"of the env. Pass cost_horizon={steps} for a budget of {model.cost_limit} per episode of the env",
+        stacklevel=user_stacklevel(),
+    )
+
+
 def warn_norm_reward(model: Any) -> None:
     """Once: a ``VecNormalize`` that normalizes the reward has no effect on MPAC's training."""
     vec_normalize = model._vec_normalize_env

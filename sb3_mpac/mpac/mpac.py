@@ -9,6 +9,7 @@ import torch as th
 from stable_baselines3.common.callbacks import ProgressBarCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.preprocessing import get_flattened_obs_dim
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import safe_mean
 from torch.autograd.profiler import record_function
@@ -67,6 +68,7 @@ from sb3_mpac.mpac.data_checks import (
     checked_ranges,
     declared_ranges,
     divergence_error,
+    warn_cost_horizon,
     warn_missing_info,
     warn_norm_reward,
 )
@@ -117,7 +119,9 @@ class MPAC(OffPolicyAlgorithm):
     Budget: ``cost_limit`` is the per-episode budget B on the undiscounted cost. The cost critic
     estimates a discounted sum, so B is compared on the discounted scale
     ``(B / cost_horizon) / (1 - gamma)`` (``sb3_mpac.common.safety.discounted_budget``; 10 for the
-    defaults). The cost estimate is the mean target cost-Q over the batch states and sampled actions.
+    defaults). The cost estimate is, by default, the mean cost-Q of the E-step's critic (``e_step_critic``,
+    the online critic by default) over the batch states and sampled actions; ``constraint_states`` names
+    the other estimates.
 
     :param policy: The policy model to use (``"MlpPolicy"``)
     :param env: The environment to learn from (if registered in Gym, can be str)
@@ -318,8 +322,8 @@ class MPAC(OffPolicyAlgorithm):
         trained model, call ``model.set_parameters(model.get_parameters())`` to capture again
     :param replay_buffer_kwargs: Keyword arguments of the replay buffer
     :param optimize_memory_usage: SB3's memory-efficient replay buffer variant
-    :param policy_kwargs: Additional arguments of the policy (e.g. ``net_arch=[16, 16]``). Without
-        ``fused_kernels=True`` on a CPU runs the no-grad critic and actor evaluations through fused C++
+    :param policy_kwargs: Additional arguments of the policy (e.g. ``net_arch=[16, 16]``). With
+        ``fused_kernels=True`` a CPU runs the no-grad critic and actor evaluations through fused C++
         kernels (built on first use; needs a C++ compiler and ninja): 2-16% faster updates measured,
         the results equal eager PyTorch's to float rounding. Off by default
     :param stats_window_size: Window size of the rollout logging (episodes)
@@ -573,10 +577,11 @@ class MPAC(OffPolicyAlgorithm):
         specs = [*self.component_risks, self.cost_risk]
         self._risk_weights = risk_weights(specs, n_samples, device=device)
         self._higher_is_worse = th.tensor([False] * m + [True], device=device)
-        if self.robust:
-            check_epsilon(self.perturbation_epsilon, self.observation_space.shape[0])
+        if self.robust:  # the perturbation acts on the flattened observation
+            obs_dim = get_flattened_obs_dim(self.observation_space)
+            check_epsilon(self.perturbation_epsilon, obs_dim)
             if self.cost_perturbation_epsilon is not None:
-                check_epsilon(self.cost_perturbation_epsilon, self.observation_space.shape[0])
+                check_epsilon(self.cost_perturbation_epsilon, obs_dim)
         self._fixed_phi = None
         if self.weighting == "fixed":
             weights = self.fixed_weights
@@ -584,6 +589,7 @@ class MPAC(OffPolicyAlgorithm):
                 weights = per_component("fixed_weights", weights, self.component_names, 1.0, allow_zero=True)
             self._fixed_phi = fixed_weights(weights, m, device=device)
         self.cost_budget = discounted_budget(self.cost_limit, self.cost_horizon, self.gamma)
+        warn_cost_horizon(self)
         # constraint_states="episodes": the recent episodes' cost, set before each train() call
         self._episode_cost_estimate = th.tensor(self.cost_budget, device=device)
         ranges, self._bound_sources = declared_ranges(self)

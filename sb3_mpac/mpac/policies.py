@@ -421,8 +421,8 @@ class MPACPolicy(BasePolicy):
         updates then spend tens of seconds compiling
     :param fused_kernels: On a CPU, do the element-wise work of those evaluations (and the critic's
         training-path ELU) in fused C++ kernels (``sb3_mpac.common.cpu_kernels``; needs a C++ compiler
-        and ninja, built once in about 20 s). Off for the policy alone; ``MPAC`` switches them on for a
-        CPU device unless ``policy_kwargs`` sets this argument (and refuses ``True`` on other devices)
+        and ninja, built once in about 20 s). Off by default (for the policy alone and in ``MPAC``, which
+        refuses ``True`` on a device other than the CPU)
     """
 
     actor: GaussianActor

@@ -219,17 +219,19 @@ class MPACPaper(MPAC):
 #: the policy step on dm_control's task reward alone (its robust CVaR critic; the other components'
 #: critics are trained and logged but weigh 0). Chosen at 2 x 64 networks, learning rate 1e-3 and 100k
 #: steps (docs/rest_trap.md, candidate 7: seeds 70-72 beside CRPO, 596 mean nominal return at cost 0
-#: against 246); not measured at the paper's scale or on other tasks.
+#: against 246); not measured at the paper's scale or on other tasks. The per-component settings name
+#: the component (``{"task": ..., "*": ...}``), so on an env with a ``task`` component they prefer it
+#: whatever the order (the walker's is first), and on one without it they are refused by name.
 RECOMMENDED_OPTIONS: dict[str, dict[str, Any]] = {
     "CartpoleSwingup-RWRL": {
         "safety": "lagrangian",
         "constraint_states": "recent",
         "e_step": "per_component",
-        "component_kl_epsilons": [0.01, 0.01, 0.1],
+        "component_kl_epsilons": {"task": 0.1, "*": 0.01},
         "cost_e_step": "hinge",
         "lagrange_multiplier_min": 2.0,
         "lagrangian_pid": [0.3, 1.0e-4, 0.0],
         "weighting": "fixed",
-        "fixed_weights": [0.0, 0.0, 1.0],
+        "fixed_weights": {"task": 1.0, "*": 0.0},
     },
 }
