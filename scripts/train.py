@@ -25,7 +25,8 @@ the evaluations log ``eval/mean_cost`` beside ``eval/mean_reward`` and ``evaluat
 ``costs`` beside ``results`` (:class:`sb3_mpac.evaluation.callbacks.CostEvalCallback`);
 ``--tensorboard-log DIR`` works once ``tensorboard`` is installed (the ``zoo`` extra has it).
 
-Quick tries on the toy tasks (entries in every ``zoo_hyperparams`` file; seconds to minutes)::
+Quick tries on the toy tasks ``SafePointMass-v0`` and ``PointMass-v0`` (entries in every
+``zoo_hyperparams`` file; seconds to minutes)::
 
     python scripts/train.py --algo mpac --env SafePointMass-v0
     python scripts/train.py --algo mpo --env PointMass-v0

@@ -31,7 +31,7 @@ def test_a_budget_for_another_episode_length_is_said_once_with_the_fix():
     from sb3_mpac.mpac.data_checks import episode_length
 
     tiny = dict(learning_starts=10, batch_size=8, buffer_size=200, policy_kwargs=dict(net_arch=[8]))
-    tiny.update(n_action_samples=2, seed=0, gamma=0.95)
+    tiny.update(n_action_samples=2, seed=0, gamma=0.95, train_freq=1, gradient_steps=1)
     # the toy's episodes last 100 steps; the default cost_horizon (1000, the RWRL suite's) is 10x longer
     with pytest.warns(
         UserWarning,
