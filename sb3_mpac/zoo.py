@@ -274,7 +274,9 @@ def selection_budget(hyperparams: dict[str, Any]) -> float:
     The budget B of a Zoo run's constrained selection (``best_feasible_model.zip``) when ``train.py
     --eval-cost-limit`` is not given: the run's ``cost_limit`` (the per-episode budget it trains for, e.g.
     10 on the toy tasks' 100-step episodes), or 100, the RWRL suite's budget, for a method without one
-    (MPO, Domain Randomization).
+    (MPO, Domain Randomization). The selection judges whole evaluation episodes (the env's own
+    length) against it, so it is the budget per episode where ``cost_horizon`` is the env's episode length
+    (MPAC warns where it is not).
     """
     from sb3_mpac.common.arguments import HyperparameterError
     from sb3_mpac.evaluation.callbacks import check_cost_limit
@@ -340,7 +342,7 @@ def cost_experiment_manager(
 
     :param snapshot_freq: env steps between exact snapshots of each run (0: none)
     :param eval_cost_limit: the budget B of the evaluations' constrained selection
-        (``best_feasible_model.zip``; None: none)
+        (``best_feasible_model.zip``; None: the run's ``cost_limit``, see :func:`selection_budget`)
     :return: (yields) the list of the managers built meanwhile (their ``save_path`` is the run folder)
     """
     import rl_zoo3.train

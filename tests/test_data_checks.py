@@ -20,7 +20,7 @@ def test_undeclared_heads_are_unbounded_and_bounds_widen_by_a_float32_step():
     assert 1.0 + 1e-4 > high_checked[0] and -2.0 - 1e-4 < low_checked[2]
 
 
-def test_a_budget_for_another_episode_length_is_said_once_with_the_fix():
+def test_a_budget_for_another_episode_length_is_said_once_with_the_fix(tmp_path):
     import warnings
 
     import gymnasium as gym
@@ -40,8 +40,25 @@ def test_a_budget_for_another_episode_length_is_said_once_with_the_fix():
     ) as record:
         model = MPAC("MlpPolicy", SafePointMassEnv(), cost_limit=10.0, **tiny)
         model.learn(20)
-    assert len([w for w in record if "cost_horizon" in str(w.message)]) == 1  # once, not per set-up
+    assert len([w for w in record if "cost_horizon" in str(w.message)]) == 1
     assert episode_length(model) == 100
+    # said before training, not again when the trained model is loaded (to evaluate, or to go on)
+    model.save(tmp_path / "toy")
+    with warnings.catch_warnings(record=True) as loaded:
+        warnings.simplefilter("always")
+        MPAC.load(tmp_path / "toy", env=SafePointMassEnv())
+    assert not [w for w in loaded if "cost_horizon" in str(w.message)]
+    # a SubprocVecEnv worker is asked only for the attributes its env has (asking for others kills it)
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    vec_env = make_vec_env(SafePointMassEnv, n_envs=1, vec_env_cls=SubprocVecEnv)
+    try:
+        with pytest.warns(UserWarning, match="after 100 steps"):
+            model = MPAC("MlpPolicy", vec_env, cost_limit=10.0, **tiny)
+        assert episode_length(model) == 100
+    finally:
+        vec_env.close()
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         MPAC("MlpPolicy", SafePointMassEnv(), cost_limit=10.0, cost_horizon=100, **tiny)

@@ -33,7 +33,12 @@ def user_stacklevel() -> int:
 
 
 def env_attr(model: Any, name: str) -> Any:
-    """Attribute ``name`` of the model's env 0 (through wrappers), ``None`` where it has none."""
+    """
+    Attribute ``name`` of the model's env 0 (through wrappers), ``None`` where it has none. Asked with
+    ``has_attr`` first: a ``SubprocVecEnv`` worker asked for an attribute its env lacks dies (``EOFError``).
+    """
+    if not model.env.has_attr(name):  # type: ignore[union-attr]
+        return None
     try:
         return model.env.get_attr(name, indices=[0])[0]  # type: ignore[union-attr]
     except AttributeError:
@@ -175,12 +180,15 @@ def episode_length(model: Any) -> int | None:
 
 def warn_cost_horizon(model: Any) -> None:
     """
-    Once: ``cost_limit`` is a budget per episode of ``cost_horizon`` steps (it becomes the discounted
-    budget ``(B / cost_horizon) / (1 - gamma)``), and the env ends its episodes after a different number
-    of steps, so the budget the constraint keeps is not the one asked for.
+    Once, before training: ``cost_limit`` is a budget per episode of ``cost_horizon`` steps (it becomes
+    the discounted budget ``(B / cost_horizon) / (1 - gamma)``), and the env ends its episodes after a
+    different number of steps, so the budget the constraint keeps is not the one asked for. Not on a
+    loaded model that has trained (``num_timesteps > 0``): it was said when it trained.
     """
+    if model.safety is None or model.num_timesteps > 0:
+        return
     steps = episode_length(model)
-    if model.safety is None or steps is None or steps == model.cost_horizon:
+    if steps is None or steps == model.cost_horizon:
         return
     if "cost_horizon" in model._warned_missing:
         return
