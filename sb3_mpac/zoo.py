@@ -284,14 +284,11 @@ def selection_budget(hyperparams: dict[str, Any]) -> float:
 
     value = hyperparams.get("cost_limit", DEFAULT_COST_LIMIT)
     try:
-        budget = check_cost_limit(float(value))
+        return check_cost_limit(float(value))
     except (TypeError, ValueError):
-        budget = None
-    if budget is None:
         raise HyperparameterError(
             f"cost_limit must be a finite number >= 0 (the budget of an episode), got {value!r}"
-        )
-    return budget
+        ) from None
 
 
 def check_zoo_keys(hyperparams: dict[str, Any]) -> None:

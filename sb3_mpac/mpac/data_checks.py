@@ -180,19 +180,17 @@ def episode_length(model: Any) -> int | None:
 
 def warn_cost_horizon(model: Any) -> None:
     """
-    Once, before training: ``cost_limit`` is a budget per episode of ``cost_horizon`` steps (it becomes
-    the discounted budget ``(B / cost_horizon) / (1 - gamma)``), and the env ends its episodes after a
-    different number of steps, so the budget the constraint keeps is not the one asked for. Not on a
-    loaded model that has trained (``num_timesteps > 0``): it was said when it trained.
+    Before training (``_setup_model`` runs once per model): ``cost_limit`` is a budget per episode of
+    ``cost_horizon`` steps (it becomes the discounted budget ``(B / cost_horizon) / (1 - gamma)``), and
+    the env ends its episodes after a different number of steps, so the budget the constraint keeps is
+    not the one asked for. Not on a loaded model that has trained (``num_timesteps > 0``): it was said
+    when it trained.
     """
     if model.safety is None or model.num_timesteps > 0:
         return
     steps = episode_length(model)
     if steps is None or steps == model.cost_horizon:
         return
-    if "cost_horizon" in model._warned_missing:
-        return
-    model._warned_missing.add("cost_horizon")
     per_step = model.cost_limit / model.cost_horizon
     warnings.warn(
         f"{type(model).__name__}: cost_limit={model.cost_limit} is a budget per episode of "
