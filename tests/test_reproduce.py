@@ -517,9 +517,14 @@ def test_ray_backend_runs_the_jobs_on_a_local_ray_instance(tmp_path):
 
 
 # --------------------------------------------------------------------------- committed results
-# the CPU table (learning rate 1e-3; the README's headline table) and the same table at the paper's
-# learning rate 3e-4, both in docs/results.md
-TABLES = (ROOT / "results" / "cpu_cartpole_lr1e3", ROOT / "results" / "cpu_cartpole")
+# the CPU Table 1 (the README's headline table, with the recommended MPAC and MPAC as the paper specifies
+# it), the first CPU table (the paper's MPAC only) and that table at the paper's learning rate 3e-4, in
+# docs/results.md in this order
+TABLES = (
+    ROOT / "results" / "cpu_cartpole_v4",
+    ROOT / "results" / "cpu_cartpole_lr1e3",
+    ROOT / "results" / "cpu_cartpole",
+)
 
 
 def committed_results() -> list[Path]:
@@ -544,7 +549,10 @@ def test_the_table_runs_are_among_the_committed_results():
 
 @pytest.mark.parametrize("results", TABLES, ids=lambda path: path.name)
 def test_the_results_page_tables_have_every_job_of_their_protocol(results):
-    jobs = {job.key for job in load_protocol(results / "protocol.yml").jobs()}
+    protocol_jobs = load_protocol(results / "protocol.yml").jobs()
+    jobs = {job.key for job in protocol_jobs}
+    # with evaluation.best_feasible, each job's best model within the budget too, as "<label>_selected"
+    jobs |= {job.selected_key for job in protocol_jobs if job.evaluation.get("best_feasible")}
     assert {p.stem for p in (results / "episodes").glob("*.csv")} == jobs
     assert all((results / "episodes" / f"{key}.settings.json").is_file() for key in jobs)
 
@@ -661,20 +669,25 @@ def test_results_page_shows_the_committed_tables_beside_the_papers():
     page = (ROOT / "docs" / "results.md").read_text()
     tables = [(results / "report" / "paper_comparison.md").read_text() for results in TABLES]
     assert all(table in page for table in tables)
-    # the main table (1e-3) comes first
-    assert page.index(tables[0]) < page.index(tables[1])
+    # the main table comes first, then the tables before it
+    positions = [page.index(table) for table in tables]
+    assert positions == sorted(positions)
     # ... and the selection's nominal returns per seed, from its committed report
     selection = (ROOT / "results" / "cpu_cartpole_selection" / "report" / "paper_comparison.md").read_text()
     assert selection[selection.index("| At the nominal") :].rstrip("\n") in page
 
 
 def test_readme_shows_the_headline_table():
-    """The README's results summary shows Table 1 of the main CPU table as the report wrote it."""
+    """The README's results summary shows Table 1 of the main CPU table as the report wrote it: every row of
+    a final policy, in the report's order (the rows of the selected models are on the results page)."""
     readme = (ROOT / "README.md").read_text()
     comparison = (TABLES[0] / "report" / "paper_comparison.md").read_text()
-    table1 = comparison[: comparison.index("\n\n") + 1]
-    assert table1.startswith("| Algorithm |") and "| MPAC |" in table1
-    assert table1 in readme
+    table1 = comparison[: comparison.index("\n\n")].split("\n")
+    assert table1[0].startswith("| Algorithm |")
+    final = [row for row in table1 if "(selected) |" not in row]
+    assert any(row.startswith("| MPAC |") for row in final)
+    assert any(row.startswith("| MPAC (paper) |") for row in final)
+    assert "\n".join(final) + "\n" in readme
 
 
 def test_a_job_killed_after_a_snapshot_resumes_from_it_to_the_uninterrupted_rows(
