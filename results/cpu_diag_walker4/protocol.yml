@@ -1,5 +1,5 @@
 # Why MPAC walks less than CRPO on the walker walk, screen 4 (docs/results.md, "The second task: the walker
-# walk"): the constraint's level from the training episodes' cost. Seed 78, 100k steps, the shared settings of
+# walk"): the constraint's level from the training episodes' cost. Seeds 78 and 79, 100k steps, the shared settings of
 # protocols/cpu_walker.yml.
 #
 # Measured first:
@@ -20,22 +20,23 @@
 # for the direction (`cost_e_step: penalty`, Q_i - lambda Q_c: a constant bias does not change the ranking)
 # lets MPAC spend its budget. The variant `mpac_episodes` = cpu_walker.yml's `mpac` with
 # `constraint_states: episodes`, `cost_e_step: penalty`, `lagrange_multiplier_min: 0`,
-# `lagrangian_pid_clip: 10` (cartpole screen 16's anti-windup; docs/rest_trap.md). Seed 78 (a seed of that
-# table; a configuration chosen here is judged on new seeds).
+# `lagrangian_pid_clip: 10` (cartpole screen 16's anti-windup; docs/rest_trap.md). Seeds 78 and 79 (the
+# two seeds of that table that have run; a configuration chosen here is judged on new seeds).
 #
-#   python scripts/reproduce.py protocols/diag_walker4.yml -o results/cpu_diag_walker4 --n-jobs 1 --methods mpac_episodes
+#   python scripts/reproduce.py protocols/diag_walker4.yml -o results/cpu_diag_walker4 --n-jobs 2 --methods mpac_episodes
 #
 # The rule, written before the job ran (2026-12-25). "Late" = the mean of its training evaluations at 60k, 80k
-# and 100k (3 episodes each); the table's MPAC on seed 78: 62.0, CRPO: 87.5.
-# - a lead if mpac_episodes's late mean >= 1.5 x 62.0 = 93.0 with nominal cost <= 100 (torso 0.3, the final or
-#   the selected model); then it is judged beside CRPO on new seeds.
+# and 100k (3 episodes each); the table's MPAC: 62.0 (seed 78) and 56.8 (seed 79), CRPO: 87.5 and 93.5.
+# - a lead on a seed if mpac_episodes's late mean >= 1.5 x the table MPAC's (93.0, 85.2) with nominal cost <= 100
+#   (torso 0.3, the final or the selected model); a lead on both seeds makes it a candidate, judged beside CRPO
+#   on new seeds.
 # - otherwise the critic's level is not what holds MPAC on the walker, and the results page says what it did.
 # Read either way: the grid's share of episodes within budget (the cartpole's screen 15 lost it off nominal).
 name: diag_walker4
-description: why MPAC walks less than CRPO on the walker walk, screen 4 - cpu_walker.yml's MPAC with the constraint on the training episodes' cost and the penalty E-step, seed 78, 100k
+description: why MPAC walks less than CRPO on the walker walk, screen 4 - cpu_walker.yml's MPAC with the constraint on the training episodes' cost and the penalty E-step, seeds 78-79, 100k
 tasks: [WalkerWalk-RWRL]
-methods: [crpo]   # not run here: CRPO's seed 78 is in results/cpu_walker
-seeds: [78]
+methods: [crpo]   # not run here: CRPO's seeds 78-79 are in results/cpu_walker
+seeds: [78, 79]
 n_timesteps: 100000
 
 shared:
