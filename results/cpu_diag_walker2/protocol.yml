@@ -23,11 +23,19 @@
 # - late >= 0.75 x 215.5 = 161.6: the learner walks; what holds the constrained MPAC is the constraint
 #   (read with diag_walker.yml's floor screen).
 # - in between: not separated by one seed; said so.
+#
+# Seed 79, added after screen 4 (diag_walker4.yml) ran, before this seed ran (2026-12-25): screen 4 led on seed 78
+# (late 286.1) but not on 79 (late 72.4 against its rule's 85.2), where its multiplier was 0 from 56k on. Read
+# against it: if mpac_nosafety's late mean on seed 79 >= 1.5 x 72.4 = 108.6, the constraint still costs
+# screen 4 return on seed 79; otherwise seed 79's shortfall is the learner's own (MPO's calibration seeds range
+# 35.7-254.6 at 60k), not the constraint's.
+#
+#   python scripts/reproduce.py protocols/diag_walker2.yml -o results/cpu_diag_walker2 --n-jobs 1 --methods mpac_nosafety --seeds 79
 name: diag_walker2
-description: why MPAC walks less than CRPO on the walker walk, screen 2 - cpu_walker.yml's MPAC without a constraint, seed 78, 100k
+description: why MPAC walks less than CRPO on the walker walk, screen 2 - cpu_walker.yml's MPAC without a constraint, seeds 78-79, 100k
 tasks: [WalkerWalk-RWRL]
 methods: [crpo]   # not run here: CRPO's seed 78 is in results/cpu_walker
-seeds: [78]
+seeds: [78, 79]
 n_timesteps: 100000
 
 shared:
