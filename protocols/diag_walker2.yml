@@ -25,7 +25,7 @@
 # - in between: not separated by one seed; said so.
 #
 # Seed 79, added after screen 4 (diag_walker4.yml) ran, before this seed ran (2026-12-25): screen 4 led on seed 78
-# (late 286.1) but not on 79 (late 72.4 against its rule's 85.2), where its multiplier was 0 from 56k on. Read
+# (late 286.1) but not on 79 (late 72.4 against its rule's 85.2), where its multiplier was 0 from 52k on. Read
 # against it: if mpac_nosafety's late mean on seed 79 >= 1.5 x 72.4 = 108.6, the constraint still costs
 # screen 4 return on seed 79; otherwise seed 79's shortfall is the learner's own (MPO's calibration seeds range
 # 35.7-254.6 at 60k), not the constraint's.
